@@ -1,0 +1,21 @@
+//! Networks and smoothness methods for PPO, in candle.
+//!
+//! Small composable values: a [`ParamStore`] owns the named variables (saved as safetensors),
+//! networks hold `Var`s from it, and everything random is drawn from the caller's seeded RNG
+//! (candle's CPU RNG cannot be seeded).
+
+pub mod activation;
+pub mod init;
+pub mod mlp;
+pub mod optim;
+pub mod params;
+
+pub use activation::Activation;
+pub use mlp::Mlp;
+pub use optim::Adam;
+pub use params::ParamStore;
+
+pub use candle_core::{DType, Device, Result, Tensor, Var};
+
+/// The generator all initialisation and sampling noise comes from.
+pub type Rng = rand_chacha::ChaCha8Rng;

@@ -1,0 +1,82 @@
+//! A plain multilayer perceptron: `Linear` layers with an activation between them and a linear
+//! output, as Stable-Baselines3's `mlp_extractor` + head.
+
+use crate::{Activation, ParamStore, Rng, init};
+use candle_core::{Result, Tensor, Var};
+
+/// One affine layer `y = x Wᵀ + b`, `W: (out, in)` as in PyTorch.
+#[derive(Clone)]
+pub struct Linear {
+    pub weight: Var,
+    pub bias: Var,
+}
+
+impl Linear {
+    /// Orthogonal weight with `gain`, zero bias (SB3's `ortho_init`).
+    pub fn orthogonal(ps: &mut ParamStore, name: &str, inp: usize, out: usize, gain: f64, rng: &mut Rng) -> Result<Self> {
+        let weight = ps.add(format!("{name}.weight"), init::orthogonal(out, inp, gain, rng), &[out, inp])?;
+        let bias = ps.add(format!("{name}.bias"), vec![0.0; out], &[out])?;
+        Ok(Self { weight, bias })
+    }
+
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_with(x, self.weight.as_tensor())
+    }
+
+    /// The layer with a substituted weight (normalised variants reuse the bias and shapes).
+    pub fn forward_with(&self, x: &Tensor, weight: &Tensor) -> Result<Tensor> {
+        x.matmul(&weight.t()?)?.broadcast_add(self.bias.as_tensor())
+    }
+
+    pub fn in_dim(&self) -> usize {
+        self.weight.dims()[1]
+    }
+
+    pub fn out_dim(&self) -> usize {
+        self.weight.dims()[0]
+    }
+}
+
+/// Hidden layers with `activation`, then a linear output layer.
+#[derive(Clone)]
+pub struct Mlp {
+    pub hidden: Vec<Linear>,
+    pub output: Linear,
+    pub activation: Activation,
+}
+
+impl Mlp {
+    /// SB3 initialisation: hidden layers orthogonal with gain √2, the output layer with
+    /// `out_gain` (0.01 for the policy mean, 1 for the value), zero biases.
+    pub fn new(
+        ps: &mut ParamStore,
+        name: &str,
+        sizes: (usize, &[usize], usize),
+        activation: Activation,
+        out_gain: f64,
+        rng: &mut Rng,
+    ) -> Result<Self> {
+        let (inp, hidden_sizes, out) = sizes;
+        let mut hidden = Vec::with_capacity(hidden_sizes.len());
+        let mut prev = inp;
+        for (i, h) in hidden_sizes.iter().enumerate() {
+            hidden.push(Linear::orthogonal(ps, &format!("{name}.{i}"), prev, *h, std::f64::consts::SQRT_2, rng)?);
+            prev = *h;
+        }
+        let output = Linear::orthogonal(ps, &format!("{name}.out"), prev, out, out_gain, rng)?;
+        Ok(Self { hidden, output, activation })
+    }
+
+    /// The last hidden features (input of the output layer).
+    pub fn features(&self, x: &Tensor) -> Result<Tensor> {
+        let mut h = x.clone();
+        for layer in &self.hidden {
+            h = self.activation.forward(&layer.forward(&h)?)?;
+        }
+        Ok(h)
+    }
+
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        self.output.forward(&self.features(x)?)
+    }
+}

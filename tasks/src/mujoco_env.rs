@@ -1,0 +1,113 @@
+//! What the MuJoCo tasks share: the embedded models, state setting and frame-skipped stepping,
+//! as Gymnasium's `MujocoEnv` does them.
+
+use crate::TaskError;
+use mujoco_rs::prelude::*;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// The simulation state of one environment. The compiled model is shared between environments.
+pub type Physics = MjData<Arc<MjModel>>;
+
+/// MJCF models written by this project (models/), embedded in the binary.
+pub const MODELS: &[(&str, &str)] = &[
+    ("reacher", include_str!("../../models/reacher.xml")),
+    ("ant", include_str!("../../models/ant.xml")),
+];
+
+/// The MJCF text of an embedded model.
+pub fn model_xml(name: &str) -> Option<&'static str> {
+    MODELS.iter().find(|(n, _)| *n == name).map(|(_, xml)| *xml)
+}
+
+/// Compile each embedded model once per process; every environment shares it.
+pub fn shared_model(task: &'static str, model: &'static str) -> Result<Arc<MjModel>, TaskError> {
+    static CACHE: OnceLock<Mutex<HashMap<&'static str, Arc<MjModel>>>> = OnceLock::new();
+    let mut cache = CACHE.get_or_init(Default::default).lock().expect("model cache poisoned");
+    if let Some(m) = cache.get(model) {
+        return Ok(m.clone());
+    }
+    let xml = model_xml(model).ok_or_else(|| TaskError::Model { task, reason: format!("no embedded model '{model}'") })?;
+    let compiled = MjModel::from_xml_string(xml).map_err(|e| TaskError::Model { task, reason: e.to_string() })?;
+    let compiled = Arc::new(compiled);
+    cache.insert(model, compiled.clone());
+    Ok(compiled)
+}
+
+/// One MuJoCo environment's simulation: data, initial state and frame skip.
+pub struct Sim {
+    pub data: Physics,
+    pub init_qpos: Vec<f64>,
+    pub init_qvel: Vec<f64>,
+    pub frame_skip: usize,
+    /// Warnings counted before the last reset (`mj_resetData` clears MuJoCo's counters).
+    past_warnings: u64,
+}
+
+impl Sim {
+    pub fn new(model: Arc<MjModel>, frame_skip: usize) -> Self {
+        let data = MjData::new(model);
+        let init_qpos = data.qpos().to_vec();
+        let init_qvel = data.qvel().to_vec();
+        Self { data, init_qpos, init_qvel, frame_skip, past_warnings: 0 }
+    }
+
+    pub fn model(&self) -> &MjModel {
+        self.data.model()
+    }
+
+    /// Seconds per control step: `timestep * frame_skip`.
+    pub fn dt(&self) -> f64 {
+        self.model().opt().timestep * self.frame_skip as f64
+    }
+
+    /// Gymnasium's `set_state`: reset the data, write qpos/qvel, run `mj_forward`.
+    pub fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) {
+        self.past_warnings += self.current_warnings();
+        self.data.reset();
+        self.data.qpos_mut().copy_from_slice(qpos);
+        self.data.qvel_mut().copy_from_slice(qvel);
+        self.data.forward();
+    }
+
+    /// Gymnasium's `do_simulation`: write ctrl, then `frame_skip` calls of `mj_step`.
+    /// MuJoCo clamps `ctrl` to `ctrlrange` for ctrl-limited actuators.
+    pub fn do_simulation(&mut self, action: &[f32]) {
+        for (c, a) in self.data.ctrl_mut().iter_mut().zip(action) {
+            *c = *a as f64;
+        }
+        for _ in 0..self.frame_skip {
+            self.data.step();
+        }
+    }
+
+    /// World position of a body frame (Gymnasium's `get_body_com`, which reads `xpos`).
+    pub fn body_xpos(&self, body: usize) -> [f64; 3] {
+        self.data.xpos()[body]
+    }
+
+    /// Id of a named body; the embedded models are ours, so a missing name is a bug.
+    pub fn body_id(&self, name: &str) -> usize {
+        self.model()
+            .name_to_id(MjtObjBase::mjOBJ_BODY, name)
+            .unwrap_or_else(|| panic!("embedded model has no body '{name}'"))
+    }
+
+    /// MuJoCo's own instability warnings (bad qpos/qvel/qacc: it reset the state), in total.
+    pub fn instability_warnings(&self) -> u64 {
+        self.past_warnings + self.current_warnings()
+    }
+
+    fn current_warnings(&self) -> u64 {
+        let w = &self.data.ffi().warning;
+        [MjtWarning::mjWARN_BADQPOS, MjtWarning::mjWARN_BADQVEL, MjtWarning::mjWARN_BADQACC]
+            .iter()
+            .map(|k| w[*k as usize].number.max(0) as u64)
+            .sum()
+    }
+}
+
+/// `Σ a²` in f64, the quantity every control cost is built on.
+pub fn sum_squares(action: &[f32]) -> f64 {
+    action.iter().map(|a| (*a as f64).powi(2)).sum()
+}

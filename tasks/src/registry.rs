@@ -1,0 +1,60 @@
+//! Task names -> constructors (with each task's default configuration).
+
+use crate::ant::{Ant, AntConfig};
+use crate::pendulum::{Pendulum, PendulumConfig};
+use crate::reacher::{Reacher, ReacherConfig};
+use crate::{Task, TaskError};
+
+/// One registry entry.
+pub struct TaskInfo {
+    pub name: &'static str,
+    pub summary: &'static str,
+    /// The reference definition the task reproduces.
+    pub reference: &'static str,
+    /// Training budget the paper used, in environment steps.
+    pub paper_steps: usize,
+    pub make: fn() -> Result<Box<dyn Task>, TaskError>,
+}
+
+pub fn registry() -> &'static [TaskInfo] {
+    &[
+        TaskInfo {
+            name: "pendulum",
+            summary: "swing a pendulum up and hold it (analytic)",
+            reference: "Gymnasium Pendulum-v1",
+            paper_steps: 150_000,
+            make: || Ok(Box::new(Pendulum::new(PendulumConfig::default()))),
+        },
+        TaskInfo {
+            name: "reacher",
+            summary: "two-link arm reaches a random target (MuJoCo)",
+            reference: "Gymnasium Reacher-v4",
+            paper_steps: 400_000,
+            make: || Ok(Box::new(Reacher::new(ReacherConfig::default())?)),
+        },
+        TaskInfo {
+            name: "ant",
+            summary: "quadruped runs forward (MuJoCo)",
+            reference: "Gymnasium Ant-v4",
+            paper_steps: 400_000,
+            make: || Ok(Box::new(Ant::new(AntConfig::default())?)),
+        },
+    ]
+}
+
+/// The names of all registered tasks, comma-separated (for error messages).
+pub fn known_names() -> String {
+    registry().iter().map(|t| t.name).collect::<Vec<_>>().join(", ")
+}
+
+pub fn info(name: &str) -> Result<&'static TaskInfo, TaskError> {
+    registry()
+        .iter()
+        .find(|t| t.name == name)
+        .ok_or_else(|| TaskError::UnknownTask { name: name.to_string(), known: known_names() })
+}
+
+/// Build a task by name.
+pub fn make(name: &str) -> Result<Box<dyn Task>, TaskError> {
+    (info(name)?.make)()
+}

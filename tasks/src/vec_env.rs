@@ -1,0 +1,119 @@
+//! N copies of a task stepped in parallel (one MuJoCo `MjData` each), with automatic reset
+//! as Stable-Baselines3's `VecEnv`: a finished episode's last observation is kept in
+//! `final_obs` (for bootstrapping truncated episodes) and the env restarts at once.
+
+use crate::{Task, TaskError, TaskSpec, registry};
+use rayon::prelude::*;
+
+pub struct VecEnv {
+    envs: Vec<Box<dyn Task>>,
+    spec: TaskSpec,
+    /// Current observations, row-major `[n_envs, obs_dim]`.
+    pub obs: Vec<f32>,
+    /// Our own pool: the global rayon pool is kept to one thread for candle (see .cargo/config.toml).
+    pool: Option<rayon::ThreadPool>,
+}
+
+/// Per-env results of one vectorised step.
+#[derive(Debug, Clone, Default)]
+pub struct VecStep {
+    pub rewards: Vec<f64>,
+    pub terminated: Vec<bool>,
+    pub truncated: Vec<bool>,
+    /// Row-major `[n_envs, obs_dim]`; meaningful only for envs whose episode just ended.
+    pub final_obs: Vec<f32>,
+}
+
+impl VecEnv {
+    /// `n` copies of the task `name`; `threads` workers (0 = all cores).
+    pub fn new(name: &str, n: usize, threads: usize) -> Result<Self, TaskError> {
+        let envs = (0..n).map(|_| registry::make(name)).collect::<Result<Vec<_>, _>>()?;
+        Ok(Self::from_tasks(envs, threads))
+    }
+
+    pub fn from_tasks(envs: Vec<Box<dyn Task>>, threads: usize) -> Self {
+        assert!(!envs.is_empty(), "a VecEnv needs at least one task");
+        let spec = envs[0].spec().clone();
+        let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
+        // Analytic tasks step in well under a microsecond: threads would only add overhead.
+        let parallel = envs.len() > 1 && threads > 1 && spec.substeps > 0;
+        let pool = parallel.then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("env thread pool"));
+        let obs = vec![0.0; envs.len() * spec.obs_dim()];
+        Self { envs, spec, obs, pool }
+    }
+
+    pub fn spec(&self) -> &TaskSpec {
+        &self.spec
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    pub fn tasks(&self) -> &[Box<dyn Task>] {
+        &self.envs
+    }
+
+    /// Reset env `i` with `seeds[i]`.
+    pub fn reset(&mut self, seeds: &[u64]) -> &[f32] {
+        assert_eq!(seeds.len(), self.envs.len(), "one seed per environment");
+        let d = self.spec.obs_dim();
+        for ((env, obs), seed) in self.envs.iter_mut().zip(self.obs.chunks_mut(d)).zip(seeds) {
+            env.reset(Some(*seed), obs);
+        }
+        &self.obs
+    }
+
+    /// Step every env with its row of `actions` (`[n_envs, act_dim]`), resetting finished ones.
+    pub fn step(&mut self, actions: &[f32], out: &mut VecStep) {
+        let (n, d, a) = (self.envs.len(), self.spec.obs_dim(), self.spec.act_dim());
+        assert_eq!(actions.len(), n * a, "actions must be [n_envs, act_dim]");
+        out.rewards.resize(n, 0.0);
+        out.terminated.resize(n, false);
+        out.truncated.resize(n, false);
+        out.final_obs.resize(n * d, 0.0);
+        let work = |(((((env, obs), act), fin), r), (te, tr)): (
+            ((((&mut Box<dyn Task>, &mut [f32]), &[f32]), &mut [f32]), &mut f64),
+            (&mut bool, &mut bool),
+        )| {
+            let res = env.step(act, obs);
+            *r = res.reward;
+            *te = res.terminated;
+            *tr = res.truncated;
+            if res.done() {
+                fin.copy_from_slice(obs);
+                env.reset(None, obs);
+            }
+        };
+        match &self.pool {
+            Some(pool) => pool.install(|| {
+                self.envs
+                    .par_iter_mut()
+                    .zip(self.obs.par_chunks_mut(d))
+                    .zip(actions.par_chunks(a))
+                    .zip(out.final_obs.par_chunks_mut(d))
+                    .zip(out.rewards.par_iter_mut())
+                    .zip(out.terminated.par_iter_mut().zip(out.truncated.par_iter_mut()))
+                    .for_each(work)
+            }),
+            None => self
+                .envs
+                .iter_mut()
+                .zip(self.obs.chunks_mut(d))
+                .zip(actions.chunks(a))
+                .zip(out.final_obs.chunks_mut(d))
+                .zip(out.rewards.iter_mut())
+                .zip(out.terminated.iter_mut().zip(out.truncated.iter_mut()))
+                .for_each(work),
+        }
+    }
+
+    /// Total MuJoCo instability warnings over all envs.
+    pub fn instability_warnings(&self) -> u64 {
+        self.envs.iter().map(|e| e.instability_warnings()).sum()
+    }
+}
