@@ -5,12 +5,14 @@
 //! (candle's CPU RNG cannot be seeded).
 
 pub mod activation;
+pub mod actor;
 pub mod init;
 pub mod mlp;
 pub mod optim;
 pub mod params;
 
 pub use activation::Activation;
+pub use actor::ActorMean;
 pub use mlp::Mlp;
 pub use optim::Adam;
 pub use params::ParamStore;

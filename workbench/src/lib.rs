@@ -1,1 +1,17 @@
-pub fn _x(){}
+//! The workbench library: PPO with smoothing methods on MuJoCo tasks, evaluation of return and
+//! smoothness (Sm), run directories, and the pieces of the `workbench` CLI.
+
+pub mod config;
+pub mod csvio;
+pub mod eval;
+pub mod perf;
+pub mod policy;
+pub mod ppo;
+pub mod run;
+pub mod seeds;
+pub mod smoothness;
+
+pub use config::TrainConfig;
+pub use eval::EvalSummary;
+pub use policy::Policy;
+pub use ppo::{PpoConfig, Trainer};

@@ -1,1 +1,271 @@
-fn main(){}
+//! `workbench`: train, evaluate and inspect smooth continuous-control policies.
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use workbench::{config::TrainConfig, csvio, eval, perf, ppo::PpoConfig, run, smoothness};
+
+#[derive(Parser)]
+#[command(name = "workbench", version, about = "Train PPO policies with smoothing methods on MuJoCo tasks; measure return and smoothness (Sm).")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train one policy and evaluate it; writes config.toml, metrics.csv, model.safetensors, eval.json.
+    Train {
+        /// Task name (see `workbench tasks`).
+        #[arg(long)]
+        task: Option<String>,
+        /// Method name (e.g. vanilla).
+        #[arg(long)]
+        method: Option<String>,
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Environment steps to train for (rounded up to whole rollouts).
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Output run directory (must not hold a run yet).
+        #[arg(long)]
+        out: PathBuf,
+        /// TOML file with any TrainConfig fields (see the config.toml of a run for the full set).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override a config field, e.g. --set ppo.n_steps=1024 (repeatable; applied last).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Evaluation episodes after training.
+        #[arg(long)]
+        episodes: Option<usize>,
+    },
+    /// Evaluate a trained run with deterministic actions: return and Sm, mean and sd.
+    Eval {
+        /// Run directory written by `train`.
+        dir: PathBuf,
+        /// Number of evaluation episodes.
+        #[arg(long, default_value_t = 10)]
+        episodes: usize,
+        /// Print JSON (keys return_mean, return_std, sm_mean, sm_std, ...).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Sm of a logged action trajectory: a CSV with a header row and one column per action dimension.
+    Smoothness {
+        #[arg(long)]
+        csv: PathBuf,
+        /// Lower action bound(s) used to scale onto [-1, 1]: one value, or one per column, comma-separated.
+        #[arg(long, default_value = "-1", allow_hyphen_values = true)]
+        low: String,
+        /// Upper action bound(s), as --low.
+        #[arg(long, default_value = "1", allow_hyphen_values = true)]
+        high: String,
+        /// Sampling rate in Hz (only labels frequencies; Sm itself does not depend on it).
+        #[arg(long, default_value_t = 1.0)]
+        rate: f64,
+    },
+    /// Replay an action CSV from reset(seed) and write the observations, rewards and flags.
+    Rollout {
+        #[arg(long)]
+        task: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// CSV with a header row and one column per action dimension.
+        #[arg(long)]
+        actions: PathBuf,
+        /// Output CSV: step, obs_0..obs_{n-1}, reward, terminated, truncated.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Benchmark the training loop against the raw MuJoCo step rate, as JSON.
+    Perf {
+        #[arg(long)]
+        task: String,
+        /// Timed PPO iterations (after one warm-up iteration).
+        #[arg(long, default_value_t = 2)]
+        iterations: usize,
+        /// Parallel environments.
+        #[arg(long, default_value_t = 1)]
+        n_envs: usize,
+    },
+    /// List the registered tasks with their observation and action sizes.
+    Tasks,
+    /// The quick job: train Vanilla PPO on Pendulum (SB3 defaults, 150k steps) and print return and Sm.
+    Quick {
+        #[arg(long, default_value = "runs/quick")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+fn main() {
+    if let Err(e) = real_main() {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn real_main() -> Result<()> {
+    // candle's matmuls on these tiny tensors run best single-threaded (candle #3134); env
+    // stepping uses its own pool. Set before any thread starts.
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        // SAFETY: single-threaded at this point.
+        unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+    }
+    match Cli::parse().command {
+        Command::Train { task, method, seed, steps, out, config, set, episodes } => {
+            let mut overrides = Vec::new();
+            let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
+            if let Some(t) = task {
+                overrides.push(format!("task={}", quoted(&t)));
+            }
+            if let Some(m) = method {
+                overrides.push(format!("method={}", quoted(&m)));
+            }
+            if let Some(s) = seed {
+                overrides.push(format!("seed={s}"));
+            }
+            if let Some(n) = steps {
+                overrides.push(format!("total_timesteps={n}"));
+            }
+            if let Some(k) = episodes {
+                overrides.push(format!("eval_episodes={k}"));
+            }
+            overrides.extend(set);
+            let cfg = TrainConfig::resolve(config.as_deref(), &overrides)?;
+            let summary = run::train(&cfg, &out, true)?;
+            print_summary(&summary, false);
+            eprintln!("run written to {}", out.display());
+        }
+        Command::Eval { dir, episodes, json } => {
+            if episodes == 0 {
+                bail!("--episodes must be at least 1");
+            }
+            let loaded = run::load(&dir)?;
+            let summary = eval::evaluate(&loaded.policy, &loaded.config.task, loaded.config.seed, episodes)?;
+            print_summary(&summary, json);
+        }
+        Command::Smoothness { csv, low, high, rate } => smoothness_cmd(&csv, &low, &high, rate)?,
+        Command::Rollout { task, seed, actions, out } => rollout_cmd(&task, seed, &actions, &out)?,
+        Command::Perf { task, iterations, n_envs } => {
+            let cfg = PpoConfig { n_envs, ..PpoConfig::default() };
+            let report = perf::run(&task, cfg, iterations.max(1))?;
+            println!("{}", serde_json::to_string_pretty(&report)?);
+        }
+        Command::Tasks => {
+            println!("{:<10} {:>4} {:>4} {:>8} {:>6}  reference / summary", "task", "obs", "act", "dt [s]", "steps");
+            for info in tasks::registry() {
+                let spec = (info.make)()?.spec().clone();
+                println!(
+                    "{:<10} {:>4} {:>4} {:>8.4} {:>6}  {}: {}",
+                    info.name,
+                    spec.obs_dim(),
+                    spec.act_dim(),
+                    spec.control_dt,
+                    spec.max_episode_steps,
+                    info.reference,
+                    info.summary
+                );
+            }
+        }
+        Command::Quick { out, seed } => {
+            let out = fresh_dir(&out)?;
+            let cfg = TrainConfig { seed, ..TrainConfig::default() };
+            eprintln!("training {} on {} for {} steps (seed {seed}) into {}", cfg.method, cfg.task, cfg.total_timesteps, out.display());
+            let summary = run::train(&cfg, &out, true)?;
+            print_summary(&summary, false);
+        }
+    }
+    Ok(())
+}
+
+/// `base`, or `base-2`, `base-3`, ... if it already holds a run.
+fn fresh_dir(base: &Path) -> Result<PathBuf> {
+    let mut dir = base.to_path_buf();
+    let mut k = 2;
+    while dir.join(run::CONFIG).exists() {
+        dir = PathBuf::from(format!("{}-{k}", base.display()));
+        k += 1;
+    }
+    Ok(dir)
+}
+
+fn print_summary(s: &eval::EvalSummary, json: bool) {
+    if json {
+        println!("{}", serde_json::to_string_pretty(s).expect("summary serialises"));
+    } else {
+        println!("task {}  episodes {}  (Sm over {} episodes of length {})", s.task, s.episodes, s.sm_episodes, s.median_length);
+        println!("return {:.3} ± {:.3}", s.return_mean, s.return_std);
+        println!("Sm     {:.5} ± {:.5}", s.sm_mean, s.sm_std);
+    }
+}
+
+/// Parse "-1" or "-1,-2,..." into `dims` bounds.
+fn bounds(text: &str, dims: usize, flag: &str) -> Result<Vec<f64>> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().with_context(|| format!("{flag}: '{v}' is not a number")))
+        .collect::<Result<_>>()?;
+    match values.len() {
+        1 => Ok(vec![values[0]; dims]),
+        n if n == dims => Ok(values),
+        n => bail!("{flag} has {n} values; give one, or one per column ({dims})"),
+    }
+}
+
+fn smoothness_cmd(csv: &Path, low: &str, high: &str, rate: f64) -> Result<()> {
+    if !(rate > 0.0 && rate.is_finite()) {
+        bail!("--rate must be a positive number of Hz");
+    }
+    let table = csvio::read_numeric(csv, None)?;
+    let dims = table.header.len();
+    let (low, high) = (bounds(low, dims, "--low")?, bounds(high, dims, "--high")?);
+    if let Some(j) = (0..dims).find(|&j| high[j] <= low[j]) {
+        bail!("column {} ('{}'): --high must be above --low", j + 1, table.header[j]);
+    }
+    if table.rows.len() < 4 {
+        bail!("{}: {} rows is too short for a spectrum (need at least 4)", csv.display(), table.rows.len());
+    }
+    let unit: smoothness::Trajectory =
+        table.rows.iter().map(|r| r.iter().enumerate().map(|(j, v)| 2.0 * (v - low[j]) / (high[j] - low[j]) - 1.0).collect()).collect();
+    let spectra = smoothness::spectra(&unit);
+    let freqs = smoothness::bin_frequencies(spectra[0].len(), rate);
+    println!("{} steps, {} dimensions, rate {rate} Hz", unit.len(), dims);
+    for (j, spec) in spectra.iter().enumerate() {
+        let sm = smoothness::smoothness_of_spectrum(spec);
+        let peak = (1..spec.len()).max_by(|a, b| spec[*a].total_cmp(&spec[*b])).unwrap_or(0);
+        println!("{:<12} Sm {:.6}  peak {:.3} Hz (amplitude {:.4})", table.header[j], sm, freqs[peak], spec[peak]);
+    }
+    println!("Sm {:.6}", smoothness::smoothness(&unit));
+    Ok(())
+}
+
+fn rollout_cmd(task_name: &str, seed: u64, actions: &Path, out: &Path) -> Result<()> {
+    let mut task = tasks::make(task_name)?;
+    let spec = task.spec().clone();
+    let table = csvio::read_numeric(actions, Some(spec.act_dim()))?;
+    let mut obs = task.reset_obs(Some(seed));
+    let header: Vec<String> = std::iter::once("step".to_string())
+        .chain((0..spec.obs_dim()).map(|i| format!("obs_{i}")))
+        .chain(["reward", "terminated", "truncated"].map(String::from))
+        .collect();
+    let mut text = header.join(",") + "\n";
+    let row = |t: usize, obs: &[f32], r: f64, te: bool, tr: bool| -> String {
+        let cells: Vec<String> = obs.iter().map(|o| o.to_string()).collect();
+        format!("{t},{},{r},{},{}\n", cells.join(","), te as u8, tr as u8)
+    };
+    text += &row(0, &obs, 0.0, false, false);
+    for (t, a) in table.rows.iter().enumerate() {
+        let action: Vec<f32> = a.iter().map(|v| *v as f32).collect();
+        let r = task.step(&action, &mut obs);
+        text += &row(t + 1, &obs, r.reward, r.terminated, r.truncated);
+        if r.done() {
+            break;
+        }
+    }
+    run::write_atomic(out, text.as_bytes())?;
+    eprintln!("wrote {}", out.display());
+    Ok(())
+}

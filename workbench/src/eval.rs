@@ -1,0 +1,123 @@
+//! Deterministic evaluation: K episodes with the policy mean (clipped to the action bounds),
+//! on seeds disjoint from training, measuring cumulative return and Sm.
+
+use crate::policy::Policy;
+use crate::seeds;
+use crate::smoothness::{self, Trajectory};
+use anyhow::Result;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use tasks::Task;
+
+/// One evaluation episode.
+#[derive(Debug, Clone)]
+pub struct Episode {
+    pub seed: u64,
+    pub ret: f64,
+    /// Applied actions scaled to [-1, 1] (the signal Sm is defined on), one row per step.
+    pub actions: Trajectory,
+}
+
+/// The figures of an evaluation; the JSON keys are part of the CLI contract.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct EvalSummary {
+    pub task: String,
+    pub episodes: usize,
+    pub return_mean: f64,
+    pub return_std: f64,
+    pub sm_mean: f64,
+    pub sm_std: f64,
+    /// Episodes at least the median length, which enter Sm (truncated to it).
+    pub sm_episodes: usize,
+    pub median_length: usize,
+    pub returns: Vec<f64>,
+    pub lengths: Vec<usize>,
+}
+
+/// Mean and population standard deviation (numpy's default).
+pub fn mean_std(x: &[f64]) -> (f64, f64) {
+    if x.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = x.iter().sum::<f64>() / x.len() as f64;
+    (m, (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt())
+}
+
+/// Run `episodes` deterministic episodes of `task_name` for the run seeded `seed`. The envs of
+/// one batch step in lockstep so the policy runs batched and the physics in parallel.
+pub fn run_episodes(policy: &Policy, task_name: &str, seed: u64, episodes: usize) -> Result<Vec<Episode>> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let batch = 16.min(episodes.max(1));
+    let mut out = Vec::with_capacity(episodes);
+    for start in (0..episodes).step_by(batch) {
+        let ids: Vec<usize> = (start..(start + batch).min(episodes)).collect();
+        let mut tasks: Vec<Box<dyn Task>> = ids.iter().map(|_| tasks::make(task_name)).collect::<Result<_, _>>()?;
+        let spec = tasks[0].spec().clone();
+        let (d, a) = (spec.obs_dim(), spec.act_dim());
+        let mut obs = vec![0f32; ids.len() * d];
+        let mut eps: Vec<Episode> = ids
+            .iter()
+            .zip(tasks.iter_mut().zip(obs.chunks_mut(d)))
+            .map(|(&k, (t, o))| {
+                let s = seeds::eval_episode_seed(seed, k);
+                t.reset(Some(s), o);
+                Episode { seed: s, ret: 0.0, actions: Vec::new() }
+            })
+            .collect();
+        let mut alive = vec![true; ids.len()];
+        while alive.iter().any(|x| *x) {
+            let mean: Vec<f32> = policy.actor.forward(&policy.obs_tensor(&obs)?, false)?.flatten_all()?.to_vec1()?;
+            let mut actions = mean;
+            for row in actions.chunks_mut(a) {
+                spec.action.clip(row);
+            }
+            let step = |((((t, o), act), ep), live): ((((&mut Box<dyn Task>, &mut [f32]), &[f32]), &mut Episode), &mut bool)| {
+                if !*live {
+                    return;
+                }
+                let r = t.step(act, o);
+                ep.ret += r.reward;
+                ep.actions.push(spec.action.to_unit(act));
+                *live = !r.done();
+            };
+            pool.install(|| {
+                tasks
+                    .par_iter_mut()
+                    .zip(obs.par_chunks_mut(d))
+                    .zip(actions.par_chunks(a))
+                    .zip(eps.par_iter_mut())
+                    .zip(alive.par_iter_mut())
+                    .for_each(step)
+            });
+        }
+        out.extend(eps);
+    }
+    Ok(out)
+}
+
+/// Summarise episodes: return over all of them, Sm over those at least the median length.
+pub fn summarize(task: &str, episodes: &[Episode]) -> EvalSummary {
+    let returns: Vec<f64> = episodes.iter().map(|e| e.ret).collect();
+    let lengths: Vec<usize> = episodes.iter().map(|e| e.actions.len()).collect();
+    let trajectories: Vec<Trajectory> = episodes.iter().map(|e| e.actions.clone()).collect();
+    let (sm, median_length) = smoothness::episode_smoothness(&trajectories);
+    let (return_mean, return_std) = mean_std(&returns);
+    let (sm_mean, sm_std) = mean_std(&sm);
+    EvalSummary {
+        task: task.to_string(),
+        episodes: episodes.len(),
+        return_mean,
+        return_std,
+        sm_mean,
+        sm_std,
+        sm_episodes: sm.len(),
+        median_length,
+        returns,
+        lengths,
+    }
+}
+
+pub fn evaluate(policy: &Policy, task: &str, seed: u64, episodes: usize) -> Result<EvalSummary> {
+    Ok(summarize(task, &run_episodes(policy, task, seed, episodes)?))
+}

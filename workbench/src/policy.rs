@@ -1,0 +1,68 @@
+//! The PPO agent: a diagonal-Gaussian actor (mean network + state-independent log-std) and a
+//! separate critic MLP, as Stable-Baselines3's `MlpPolicy` with `net_arch=dict(pi=[64,64],
+//! vf=[64,64])`.
+
+use crate::ppo::PpoConfig;
+use candle_core::{Device, Result, Tensor, Var};
+use methods::{ActorMean, Mlp, ParamStore, Rng};
+use std::path::Path;
+
+pub struct Policy {
+    pub actor: ActorMean,
+    pub log_std: Var,
+    pub critic: Mlp,
+    pub params: ParamStore,
+    pub obs_dim: usize,
+    pub act_dim: usize,
+}
+
+/// ln(2π)/2, the Gaussian log-density constant.
+const HALF_LN_2PI: f64 = 0.918_938_533_204_672_7;
+
+impl Policy {
+    /// Builds the networks, drawing every initial weight from `rng` (critic after actor, as
+    /// the parameter order fixes the stream).
+    pub fn new(obs_dim: usize, act_dim: usize, cfg: &PpoConfig, rng: &mut Rng) -> Result<Self> {
+        let mut params = ParamStore::new();
+        let actor = ActorMean::Mlp(Mlp::new(&mut params, "actor", (obs_dim, &cfg.policy_hidden, act_dim), cfg.activation, 0.01, rng)?);
+        let log_std = params.add("log_std", vec![cfg.log_std_init as f32; act_dim], &[act_dim])?;
+        let critic = Mlp::new(&mut params, "critic", (obs_dim, &cfg.value_hidden, 1), cfg.activation, 1.0, rng)?;
+        Ok(Self { actor, log_std, critic, params, obs_dim, act_dim })
+    }
+
+    /// Observations as a `(B, obs_dim)` tensor.
+    pub fn obs_tensor(&self, obs: &[f32]) -> Result<Tensor> {
+        Tensor::from_slice(obs, (obs.len() / self.obs_dim, self.obs_dim), &Device::Cpu)
+    }
+
+    /// `V(s)` as `(B,)`.
+    pub fn value(&self, obs: &Tensor) -> Result<Tensor> {
+        self.critic.forward(obs)?.squeeze(1)
+    }
+
+    /// Sum over action dimensions of the Gaussian log-density, `(B,)`.
+    pub fn log_prob(&self, mean: &Tensor, actions: &Tensor) -> Result<Tensor> {
+        let log_std = self.log_std.as_tensor();
+        let z = actions.sub(mean)?.broadcast_div(&log_std.exp()?)?;
+        let per_dim = ((z.sqr()? * -0.5)?.broadcast_sub(log_std)? - HALF_LN_2PI)?;
+        per_dim.sum(1)
+    }
+
+    /// Entropy of the diagonal Gaussian (the same for every state), a scalar tensor.
+    pub fn entropy(&self) -> Result<Tensor> {
+        (self.log_std.as_tensor() + (0.5 + HALF_LN_2PI))?.sum_all()
+    }
+
+    /// Current standard deviations, for sampling outside the graph.
+    pub fn std(&self) -> Result<Vec<f32>> {
+        self.log_std.as_tensor().exp()?.to_vec1()
+    }
+
+    pub fn save(&self, path: &Path) -> Result<()> {
+        self.params.save(path)
+    }
+
+    pub fn load(&self, path: &Path) -> Result<()> {
+        self.params.load(path)
+    }
+}
