@@ -6,7 +6,13 @@
 
 pub mod activation;
 pub mod actor;
+pub mod caps;
+pub mod fast_tanh;
 pub mod init;
+pub mod l2c2;
+pub mod lipsnet;
+pub mod liu_lipschitz;
+pub mod local_sn;
 pub mod mlp;
 pub mod optim;
 pub mod params;

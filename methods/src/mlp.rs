@@ -13,7 +13,14 @@ pub struct Linear {
 
 impl Linear {
     /// Orthogonal weight with `gain`, zero bias (SB3's `ortho_init`).
-    pub fn orthogonal(ps: &mut ParamStore, name: &str, inp: usize, out: usize, gain: f64, rng: &mut Rng) -> Result<Self> {
+    pub fn orthogonal(
+        ps: &mut ParamStore,
+        name: &str,
+        inp: usize,
+        out: usize,
+        gain: f64,
+        rng: &mut Rng,
+    ) -> Result<Self> {
         let weight = ps.add(format!("{name}.weight"), init::orthogonal(out, inp, gain, rng), &[out, inp])?;
         let bias = ps.add(format!("{name}.bias"), vec![0.0; out], &[out])?;
         Ok(Self { weight, bias })

@@ -1,12 +1,16 @@
-//! Adam exactly as `torch.optim.Adam` (no weight decay), with its moments exposed so a
-//! checkpoint can carry them. candle-nn's AdamW keeps them private.
+//! Adam exactly as `torch.optim.Adam` (no weight decay), with global gradient-norm clipping as
+//! `torch.nn.utils.clip_grad_norm_`, computed on plain vectors.
+//!
+//! The policies here have a few thousand parameters: one pass over flat `f32` buffers costs far
+//! less than the ~10 small candle ops per variable a tensor formulation needs, and it keeps
+//! the moments as plain data a checkpoint can carry (candle-nn's AdamW keeps them private).
 
 use candle_core::{Result, Tensor, Var, backprop::GradStore};
 
 pub struct Adam {
     vars: Vec<Var>,
-    m: Vec<Tensor>,
-    v: Vec<Tensor>,
+    m: Vec<Vec<f32>>,
+    v: Vec<Vec<f32>>,
     pub lr: f64,
     pub beta1: f64,
     pub beta2: f64,
@@ -16,62 +20,98 @@ pub struct Adam {
 
 impl Adam {
     pub fn new(vars: Vec<Var>, lr: f64, eps: f64) -> Result<Self> {
-        let m = vars.iter().map(|v| v.zeros_like()).collect::<Result<Vec<_>>>()?;
+        let m: Vec<Vec<f32>> = vars.iter().map(|v| vec![0.0; v.elem_count()]).collect();
         let v = m.clone();
         Ok(Self { vars, m, v, lr, beta1: 0.9, beta2: 0.999, eps, steps: 0 })
     }
 
-    /// One update; variables without a gradient are left alone (their moments too).
-    pub fn step(&mut self, grads: &GradStore) -> Result<()> {
+    /// Clip the gradients to a global L2 norm of `max_grad_norm` (if given), then one Adam
+    /// update. Variables without a gradient are left alone, moments included. Returns the
+    /// gradient norm before clipping.
+    pub fn step(&mut self, grads: &GradStore, max_grad_norm: Option<f64>) -> Result<f64> {
+        // Detach: a variable's gradient can still reference forward tensors in candle.
+        let g: Vec<Option<Vec<f32>>> = self
+            .vars
+            .iter()
+            .map(|var| grads.get(var).map(|g| g.detach().flatten_all()?.to_vec1::<f32>()).transpose())
+            .collect::<Result<_>>()?;
+        let norm = g.iter().flatten().flat_map(|g| g.iter()).map(|x| (*x as f64).powi(2)).sum::<f64>().sqrt();
+        // torch: clip_coef = max_norm / (total_norm + 1e-6), applied when below 1
+        let scale = match max_grad_norm {
+            Some(max) if max / (norm + 1e-6) < 1.0 => (max / (norm + 1e-6)) as f32,
+            _ => 1.0,
+        };
         self.steps += 1;
         let t = self.steps as i32;
-        let bias1 = 1.0 - self.beta1.powi(t);
-        let bias2 = 1.0 - self.beta2.powi(t);
-        for ((var, m), v) in self.vars.iter().zip(&mut self.m).zip(&mut self.v) {
-            let Some(g) = grads.get(var) else { continue };
-            *m = ((&*m * self.beta1)? + (g * (1.0 - self.beta1))?)?;
-            *v = ((&*v * self.beta2)? + (g.sqr()? * (1.0 - self.beta2))?)?;
-            // torch: θ -= lr/bias1 · m / (sqrt(v)/sqrt(bias2) + eps)
-            let denom = ((v.sqrt()? / bias2.sqrt())? + self.eps)?;
-            let update = ((&*m / denom)? * (self.lr / bias1))?;
-            var.set(&var.as_tensor().sub(&update)?)?;
+        let step_size = (self.lr / (1.0 - self.beta1.powi(t))) as f32;
+        let bias2_sqrt = (1.0 - self.beta2.powi(t)).sqrt() as f32;
+        let (b1, b2, eps) = (self.beta1 as f32, self.beta2 as f32, self.eps as f32);
+        for (i, g) in g.iter().enumerate() {
+            let Some(g) = g else { continue };
+            let var = &self.vars[i];
+            let mut theta: Vec<f32> = var.as_tensor().detach().flatten_all()?.to_vec1()?;
+            for (((p, gi), m), v) in theta.iter_mut().zip(g).zip(&mut self.m[i]).zip(&mut self.v[i]) {
+                let gi = gi * scale;
+                *m = b1 * *m + (1.0 - b1) * gi;
+                *v = b2 * *v + (1.0 - b2) * gi * gi;
+                *p -= step_size * *m / (v.sqrt() / bias2_sqrt + eps);
+            }
+            var.set(&Tensor::from_vec(theta, var.shape(), var.device())?)?;
         }
-        Ok(())
+        Ok(norm)
     }
 
-    /// Moments as tensors, in variable order: `[m_0, v_0, m_1, v_1, ...]`.
-    pub fn moments(&self) -> Vec<Tensor> {
-        self.m.iter().zip(&self.v).flat_map(|(m, v)| [m.clone(), v.clone()]).collect()
+    /// First and second moments, in variable order.
+    pub fn moments(&self) -> (&[Vec<f32>], &[Vec<f32>]) {
+        (&self.m, &self.v)
     }
 
-    pub fn set_moments(&mut self, moments: &[Tensor], steps: u64) {
-        assert_eq!(moments.len(), 2 * self.vars.len(), "optimiser state does not match the model");
-        for (i, pair) in moments.chunks(2).enumerate() {
-            self.m[i] = pair[0].clone();
-            self.v[i] = pair[1].clone();
+    /// Restore moments saved from an optimiser over the same variables.
+    pub fn set_moments(&mut self, m: Vec<Vec<f32>>, v: Vec<Vec<f32>>, steps: u64) -> std::result::Result<(), String> {
+        let sizes: Vec<usize> = self.m.iter().map(|x| x.len()).collect();
+        if m.iter().map(|x| x.len()).collect::<Vec<_>>() != sizes
+            || v.iter().map(|x| x.len()).collect::<Vec<_>>() != sizes
+        {
+            return Err("optimiser state does not match the model's parameters".into());
         }
+        self.m = m;
+        self.v = v;
         self.steps = steps;
+        Ok(())
     }
 }
 
-/// Scale `grads` so their global L2 norm is at most `max_norm` (torch `clip_grad_norm_`);
-/// returns the norm before clipping.
-pub fn clip_grad_norm(vars: &[Var], grads: &mut GradStore, max_norm: f64) -> Result<f64> {
-    let mut sq = 0f64;
-    for v in vars {
-        if let Some(g) = grads.get(v) {
-            sq += g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::Device;
+
+    #[test]
+    fn adam_moves_each_coordinate_by_lr_while_the_gradient_sign_holds() {
+        // Bias-corrected Adam with a constant-sign gradient: m̂/sqrt(v̂) ≈ ±1 each step.
+        let x = Var::new(&[0.0f32, 1.0], &Device::Cpu).unwrap();
+        let mut opt = Adam::new(vec![x.clone()], 0.1, 1e-8).unwrap();
+        for _ in 0..3 {
+            let loss = (x.as_tensor().exp().unwrap().sum_all().unwrap() * 0.5).unwrap();
+            opt.step(&loss.backward().unwrap(), None).unwrap();
         }
+        let got: Vec<f32> = x.as_tensor().to_vec1().unwrap();
+        assert!((got[0] + 0.3).abs() < 2e-3 && (got[1] - 0.7).abs() < 2e-3, "{got:?}");
     }
-    let norm = sq.sqrt();
-    // torch: clip_coef = max_norm / (total_norm + 1e-6), applied when < 1
-    let coef = max_norm / (norm + 1e-6);
-    if coef < 1.0 {
-        for v in vars {
-            if let Some(g) = grads.remove(v) {
-                grads.insert(v, (g * coef)?);
-            }
-        }
+
+    #[test]
+    fn first_step_matches_torch_formula_and_clipping_scales_the_gradient() {
+        // loss = 3·x0 + 4·x1 → g = (3, 4), |g| = 5. With max norm 1 the clipped g is (0.6, 0.8);
+        // step 1: m = 0.1·g, v = 0.001·g², m̂ = g, v̂ = g² → Δ = -lr·g/(|g| + eps).
+        let x = Var::new(&[1.0f32, 2.0], &Device::Cpu).unwrap();
+        let mut opt = Adam::new(vec![x.clone()], 0.01, 1e-5).unwrap();
+        let loss = ((x.as_tensor() * &Tensor::new(&[3.0f32, 4.0], &Device::Cpu).unwrap()).unwrap()).sum_all().unwrap();
+        let norm = opt.step(&loss.backward().unwrap(), Some(1.0)).unwrap();
+        assert!((norm - 5.0).abs() < 1e-6);
+        let got: Vec<f32> = x.as_tensor().to_vec1().unwrap();
+        let want = [1.0 - 0.01 * 0.6 / (0.6 + 1e-5), 2.0 - 0.01 * 0.8 / (0.8 + 1e-5)];
+        assert!((got[0] - want[0] as f32).abs() < 1e-6 && (got[1] - want[1] as f32).abs() < 1e-6, "{got:?}");
+        let (m, _) = opt.moments();
+        assert!((m[0][0] - 0.06).abs() < 1e-7, "moments hold the clipped gradient");
     }
-    Ok(norm)
 }

@@ -52,9 +52,9 @@ impl ParamStore {
     pub fn load(&self, path: &Path) -> Result<()> {
         let map = candle_core::safetensors::load(path, &Device::Cpu)?;
         for (name, var) in &self.vars {
-            let t = map
-                .get(name)
-                .ok_or_else(|| candle_core::Error::Msg(format!("checkpoint {} has no tensor '{name}'", path.display())))?;
+            let t = map.get(name).ok_or_else(|| {
+                candle_core::Error::Msg(format!("checkpoint {} has no tensor '{name}'", path.display()))
+            })?;
             if t.dims() != var.dims() {
                 return Err(candle_core::Error::Msg(format!(
                     "checkpoint tensor '{name}' has shape {:?}, the model expects {:?}",

@@ -10,10 +10,8 @@ use std::sync::{Arc, Mutex, OnceLock};
 pub type Physics = MjData<Arc<MjModel>>;
 
 /// MJCF models written by this project (models/), embedded in the binary.
-pub const MODELS: &[(&str, &str)] = &[
-    ("reacher", include_str!("../../models/reacher.xml")),
-    ("ant", include_str!("../../models/ant.xml")),
-];
+pub const MODELS: &[(&str, &str)] =
+    &[("reacher", include_str!("../../models/reacher.xml")), ("ant", include_str!("../../models/ant.xml"))];
 
 /// The MJCF text of an embedded model.
 pub fn model_xml(name: &str) -> Option<&'static str> {
@@ -27,7 +25,8 @@ pub fn shared_model(task: &'static str, model: &'static str) -> Result<Arc<MjMod
     if let Some(m) = cache.get(model) {
         return Ok(m.clone());
     }
-    let xml = model_xml(model).ok_or_else(|| TaskError::Model { task, reason: format!("no embedded model '{model}'") })?;
+    let xml =
+        model_xml(model).ok_or_else(|| TaskError::Model { task, reason: format!("no embedded model '{model}'") })?;
     let compiled = MjModel::from_xml_string(xml).map_err(|e| TaskError::Model { task, reason: e.to_string() })?;
     let compiled = Arc::new(compiled);
     cache.insert(model, compiled.clone());

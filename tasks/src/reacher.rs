@@ -65,7 +65,19 @@ impl Reacher {
         let qpos = self.sim.data.qpos();
         let qvel = self.sim.data.qvel();
         let v = self.fingertip_to_target();
-        let values = [qpos[0].cos(), qpos[1].cos(), qpos[0].sin(), qpos[1].sin(), qpos[2], qpos[3], qvel[0], qvel[1], v[0], v[1], v[2]];
+        let values = [
+            qpos[0].cos(),
+            qpos[1].cos(),
+            qpos[0].sin(),
+            qpos[1].sin(),
+            qpos[2],
+            qpos[3],
+            qvel[0],
+            qvel[1],
+            v[0],
+            v[1],
+            v[2],
+        ];
         for (o, x) in obs.iter_mut().zip(values) {
             *o = x as f32;
         }

@@ -37,7 +37,8 @@ impl VecEnv {
         let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
         // Analytic tasks step in well under a microsecond: threads would only add overhead.
         let parallel = envs.len() > 1 && threads > 1 && spec.substeps > 0;
-        let pool = parallel.then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("env thread pool"));
+        let pool =
+            parallel.then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("env thread pool"));
         let obs = vec![0.0; envs.len() * spec.obs_dim()];
         Self { envs, spec, obs, pool }
     }
@@ -76,29 +77,15 @@ impl VecEnv {
         out.terminated.resize(n, false);
         out.truncated.resize(n, false);
         out.final_obs.resize(n * d, 0.0);
-        let work = |(((((env, obs), act), fin), r), (te, tr)): (
-            ((((&mut Box<dyn Task>, &mut [f32]), &[f32]), &mut [f32]), &mut f64),
-            (&mut bool, &mut bool),
-        )| {
-            let res = env.step(act, obs);
-            *r = res.reward;
-            *te = res.terminated;
-            *tr = res.truncated;
-            if res.done() {
-                fin.copy_from_slice(obs);
-                env.reset(None, obs);
-            }
-        };
-        match &self.pool {
+        let results: Vec<crate::StepResult> = match &self.pool {
             Some(pool) => pool.install(|| {
                 self.envs
                     .par_iter_mut()
                     .zip(self.obs.par_chunks_mut(d))
                     .zip(actions.par_chunks(a))
                     .zip(out.final_obs.par_chunks_mut(d))
-                    .zip(out.rewards.par_iter_mut())
-                    .zip(out.terminated.par_iter_mut().zip(out.truncated.par_iter_mut()))
-                    .for_each(work)
+                    .map(|(((env, obs), act), fin)| step_and_autoreset(env.as_mut(), obs, act, fin))
+                    .collect()
             }),
             None => self
                 .envs
@@ -106,9 +93,13 @@ impl VecEnv {
                 .zip(self.obs.chunks_mut(d))
                 .zip(actions.chunks(a))
                 .zip(out.final_obs.chunks_mut(d))
-                .zip(out.rewards.iter_mut())
-                .zip(out.terminated.iter_mut().zip(out.truncated.iter_mut()))
-                .for_each(work),
+                .map(|(((env, obs), act), fin)| step_and_autoreset(env.as_mut(), obs, act, fin))
+                .collect(),
+        };
+        for (i, r) in results.iter().enumerate() {
+            out.rewards[i] = r.reward;
+            out.terminated[i] = r.terminated;
+            out.truncated[i] = r.truncated;
         }
     }
 
@@ -116,4 +107,14 @@ impl VecEnv {
     pub fn instability_warnings(&self) -> u64 {
         self.envs.iter().map(|e| e.instability_warnings()).sum()
     }
+}
+
+/// One env step; a finished episode leaves its last observation in `final_obs` and restarts.
+fn step_and_autoreset(env: &mut dyn Task, obs: &mut [f32], action: &[f32], final_obs: &mut [f32]) -> crate::StepResult {
+    let r = env.step(action, obs);
+    if r.done() {
+        final_obs.copy_from_slice(obs);
+        env.reset(None, obs);
+    }
+    r
 }

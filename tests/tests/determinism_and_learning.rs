@@ -1,7 +1,6 @@
 //! Cross-crate behaviour of whole training runs: bitwise reproducibility and learning.
 
 use rand::{Rng, SeedableRng};
-use tasks::Task;
 use workbench::eval;
 use workbench::ppo::{PpoConfig, Trainer};
 
@@ -14,7 +13,9 @@ fn params_bytes(t: &Trainer) -> Vec<Vec<u32>> {
         .params
         .named()
         .iter()
-        .map(|(_, v)| v.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap().iter().map(|x| x.to_bits()).collect())
+        .map(|(_, v)| {
+            v.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap().iter().map(|x| x.to_bits()).collect()
+        })
         .collect()
 }
 

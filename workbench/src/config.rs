@@ -50,7 +50,8 @@ impl TrainConfig {
     pub fn resolve(file: Option<&Path>, overrides: &[String]) -> Result<Self> {
         let mut table: toml::Table = match file {
             Some(path) => {
-                let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config file {}", path.display()))?;
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read config file {}", path.display()))?;
                 // Parse once as the struct for the error message with line and column.
                 Self::from_toml(&text, &path.display().to_string())?;
                 text.parse()?
@@ -115,7 +116,8 @@ mod tests {
 
     #[test]
     fn overrides_reach_nested_fields_and_typos_are_named() {
-        let cfg = TrainConfig::resolve(None, &["ppo.n_steps=512".into(), "task=reacher".into(), "seed=3".into()]).unwrap();
+        let cfg =
+            TrainConfig::resolve(None, &["ppo.n_steps=512".into(), "task=reacher".into(), "seed=3".into()]).unwrap();
         assert_eq!((cfg.ppo.n_steps, cfg.task.as_str(), cfg.seed), (512, "reacher", 3));
         let err = TrainConfig::resolve(None, &["ppo.n_step=512".into()]).unwrap_err().to_string();
         assert!(err.contains("n_step"), "{err}");

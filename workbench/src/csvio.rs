@@ -33,7 +33,13 @@ pub fn read_numeric(path: &Path, expect_columns: Option<usize>) -> Result<Table>
         for (j, c) in cells.iter().enumerate() {
             match c.trim().parse::<f64>() {
                 Ok(v) if v.is_finite() => row.push(v),
-                _ => bail!("{name} line {} column {} ('{}'): '{}' is not a finite number", i + 1, j + 1, header[j], c.trim()),
+                _ => bail!(
+                    "{name} line {} column {} ('{}'): '{}' is not a finite number",
+                    i + 1,
+                    j + 1,
+                    header[j],
+                    c.trim()
+                ),
             }
         }
         rows.push(row);

@@ -72,15 +72,6 @@ pub fn run_episodes(policy: &Policy, task_name: &str, seed: u64, episodes: usize
             for row in actions.chunks_mut(a) {
                 spec.action.clip(row);
             }
-            let step = |((((t, o), act), ep), live): ((((&mut Box<dyn Task>, &mut [f32]), &[f32]), &mut Episode), &mut bool)| {
-                if !*live {
-                    return;
-                }
-                let r = t.step(act, o);
-                ep.ret += r.reward;
-                ep.actions.push(spec.action.to_unit(act));
-                *live = !r.done();
-            };
             pool.install(|| {
                 tasks
                     .par_iter_mut()
@@ -88,7 +79,13 @@ pub fn run_episodes(policy: &Policy, task_name: &str, seed: u64, episodes: usize
                     .zip(actions.par_chunks(a))
                     .zip(eps.par_iter_mut())
                     .zip(alive.par_iter_mut())
-                    .for_each(step)
+                    .filter(|(_, live)| **live)
+                    .for_each(|((((t, o), act), ep), live)| {
+                        let r = t.step(act, o);
+                        ep.ret += r.reward;
+                        ep.actions.push(spec.action.to_unit(act));
+                        *live = !r.done();
+                    })
             });
         }
         out.extend(eps);

@@ -6,7 +6,11 @@ use std::path::{Path, PathBuf};
 use workbench::{config::TrainConfig, csvio, eval, perf, ppo::PpoConfig, run, smoothness};
 
 #[derive(Parser)]
-#[command(name = "workbench", version, about = "Train PPO policies with smoothing methods on MuJoCo tasks; measure return and smoothness (Sm).")]
+#[command(
+    name = "workbench",
+    version,
+    about = "Train PPO policies with smoothing methods on MuJoCo tasks; measure return and smoothness (Sm)."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -173,7 +177,13 @@ fn real_main() -> Result<()> {
         Command::Quick { out, seed } => {
             let out = fresh_dir(&out)?;
             let cfg = TrainConfig { seed, ..TrainConfig::default() };
-            eprintln!("training {} on {} for {} steps (seed {seed}) into {}", cfg.method, cfg.task, cfg.total_timesteps, out.display());
+            eprintln!(
+                "training {} on {} for {} steps (seed {seed}) into {}",
+                cfg.method,
+                cfg.task,
+                cfg.total_timesteps,
+                out.display()
+            );
             let summary = run::train(&cfg, &out, true)?;
             print_summary(&summary, false);
         }
@@ -196,7 +206,10 @@ fn print_summary(s: &eval::EvalSummary, json: bool) {
     if json {
         println!("{}", serde_json::to_string_pretty(s).expect("summary serialises"));
     } else {
-        println!("task {}  episodes {}  (Sm over {} episodes of length {})", s.task, s.episodes, s.sm_episodes, s.median_length);
+        println!(
+            "task {}  episodes {}  (Sm over {} episodes of length {})",
+            s.task, s.episodes, s.sm_episodes, s.median_length
+        );
         println!("return {:.3} ± {:.3}", s.return_mean, s.return_std);
         println!("Sm     {:.5} ± {:.5}", s.sm_mean, s.sm_std);
     }
@@ -228,8 +241,11 @@ fn smoothness_cmd(csv: &Path, low: &str, high: &str, rate: f64) -> Result<()> {
     if table.rows.len() < 4 {
         bail!("{}: {} rows is too short for a spectrum (need at least 4)", csv.display(), table.rows.len());
     }
-    let unit: smoothness::Trajectory =
-        table.rows.iter().map(|r| r.iter().enumerate().map(|(j, v)| 2.0 * (v - low[j]) / (high[j] - low[j]) - 1.0).collect()).collect();
+    let unit: smoothness::Trajectory = table
+        .rows
+        .iter()
+        .map(|r| r.iter().enumerate().map(|(j, v)| 2.0 * (v - low[j]) / (high[j] - low[j]) - 1.0).collect())
+        .collect();
     let spectra = smoothness::spectra(&unit);
     let freqs = smoothness::bin_frequencies(spectra[0].len(), rate);
     println!("{} steps, {} dimensions, rate {rate} Hz", unit.len(), dims);

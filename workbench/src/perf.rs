@@ -29,12 +29,16 @@ pub struct PerfReport {
 
 pub fn run(task: &str, cfg: PpoConfig, iterations: usize) -> Result<PerfReport> {
     let mut trainer = Trainer::new(task, cfg.clone(), 0)?;
-    let substeps = trainer.env.spec().substeps;
-    if substeps == 0 {
+    let spec = trainer.env.spec().clone();
+    if spec.substeps == 0 {
         bail!("task '{task}' is analytic (no MuJoCo physics to compare with); pick a MuJoCo task");
     }
     trainer.iterate()?; // warm up allocations and caches
-    let (mut train_time, mut rollout_time, mut steps) = (0.0, 0.0, 0usize);
+    // The raw measurement replays exactly the controls the policy applied, from the same
+    // starting states, so both figures simulate comparable contact situations.
+    let start_states: Vec<_> = trainer.env.tasks().iter().map(|t| t.physics().expect("MuJoCo task").clone()).collect();
+    let (mut train_time, mut rollout_time) = (0.0, 0.0);
+    let mut controls: Vec<f32> = Vec::new();
     for _ in 0..iterations {
         let t0 = Instant::now();
         let ro = trainer.collect_rollout()?;
@@ -42,16 +46,20 @@ pub fn run(task: &str, cfg: PpoConfig, iterations: usize) -> Result<PerfReport> 
         trainer.update(&ro)?;
         rollout_time += (t1 - t0).as_secs_f64();
         train_time += t0.elapsed().as_secs_f64();
-        steps += ro.rewards.len();
+        controls.extend_from_slice(&ro.actions);
     }
+    for row in controls.chunks_mut(spec.act_dim()) {
+        spec.action.clip(row);
+    }
+    let steps = controls.len() / spec.act_dim();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(cfg.n_envs);
-    let raw = raw_physics_rate(&trainer, steps, threads)?;
+    let raw = raw_physics_rate(start_states, &controls, spec.act_dim(), spec.substeps, threads)?;
     let train = steps as f64 / train_time;
     Ok(PerfReport {
         task: task.to_string(),
         n_envs: cfg.n_envs,
         threads,
-        substeps,
+        substeps: spec.substeps,
         train_env_steps_per_s: train,
         rollout_env_steps_per_s: steps as f64 / rollout_time,
         raw_physics_env_steps_per_s: raw,
@@ -60,26 +68,25 @@ pub fn run(task: &str, cfg: PpoConfig, iterations: usize) -> Result<PerfReport> 
     })
 }
 
-/// Step copies of the trainer's envs' MuJoCo data with uniform random controls (so contacts
-/// look like a policy's, not a resting body's), `substeps` `mj_step` calls per env step,
-/// restarting every episode length, for `steps` env steps in total.
-fn raw_physics_rate(trainer: &Trainer, steps: usize, threads: usize) -> Result<f64> {
-    use rand::{Rng, SeedableRng};
-    let spec = trainer.env.spec();
-    let (substeps, episode) = (spec.substeps, spec.max_episode_steps);
-    let mut datas: Vec<_> = trainer.env.tasks().iter().map(|t| t.physics().expect("MuJoCo task").clone()).collect();
-    let per_env = steps.div_ceil(datas.len());
+/// `substeps` bare `mj_step` calls per env step on each env's data, driven by the recorded
+/// controls (time-major `[step, env, act]`), on `threads` threads; env steps per second.
+fn raw_physics_rate(
+    mut datas: Vec<tasks::mujoco_env::Physics>,
+    controls: &[f32],
+    act_dim: usize,
+    substeps: usize,
+    threads: usize,
+) -> Result<f64> {
+    let n_envs = datas.len();
+    let steps_per_env = controls.len() / act_dim / n_envs;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;
     let t0 = Instant::now();
     pool.install(|| {
-        datas.par_iter_mut().enumerate().for_each(|(i, d)| {
-            let mut rng = methods::Rng::seed_from_u64(i as u64);
-            for t in 0..per_env {
-                if t % episode == 0 {
-                    d.reset();
-                }
-                for c in d.ctrl_mut() {
-                    *c = rng.random_range(-1.0..1.0);
+        datas.par_iter_mut().enumerate().for_each(|(e, d)| {
+            for t in 0..steps_per_env {
+                let row = &controls[(t * n_envs + e) * act_dim..][..act_dim];
+                for (c, u) in d.ctrl_mut().iter_mut().zip(row) {
+                    *c = *u as f64;
                 }
                 for _ in 0..substeps {
                     d.step();
@@ -87,5 +94,5 @@ fn raw_physics_rate(trainer: &Trainer, steps: usize, threads: usize) -> Result<f
             }
         })
     });
-    Ok((per_env * datas.len()) as f64 / t0.elapsed().as_secs_f64())
+    Ok((steps_per_env * n_envs) as f64 / t0.elapsed().as_secs_f64())
 }

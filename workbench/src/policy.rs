@@ -24,7 +24,14 @@ impl Policy {
     /// the parameter order fixes the stream).
     pub fn new(obs_dim: usize, act_dim: usize, cfg: &PpoConfig, rng: &mut Rng) -> Result<Self> {
         let mut params = ParamStore::new();
-        let actor = ActorMean::Mlp(Mlp::new(&mut params, "actor", (obs_dim, &cfg.policy_hidden, act_dim), cfg.activation, 0.01, rng)?);
+        let actor = ActorMean::Mlp(Mlp::new(
+            &mut params,
+            "actor",
+            (obs_dim, &cfg.policy_hidden, act_dim),
+            cfg.activation,
+            0.01,
+            rng,
+        )?);
         let log_std = params.add("log_std", vec![cfg.log_std_init as f32; act_dim], &[act_dim])?;
         let critic = Mlp::new(&mut params, "critic", (obs_dim, &cfg.value_hidden, 1), cfg.activation, 1.0, rng)?;
         Ok(Self { actor, log_std, critic, params, obs_dim, act_dim })

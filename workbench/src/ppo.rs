@@ -5,7 +5,7 @@ use crate::policy::Policy;
 use crate::seeds;
 use anyhow::{Context, Result, bail};
 use candle_core::{Device, Tensor};
-use methods::optim::{Adam, clip_grad_norm};
+use methods::optim::Adam;
 use methods::{Activation, Rng};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -93,7 +93,11 @@ impl PpoConfig {
             }
         }
         if self.batch_size > self.n_steps * self.n_envs {
-            bail!("ppo.batch_size ({}) exceeds the rollout size n_steps*n_envs ({})", self.batch_size, self.n_steps * self.n_envs);
+            bail!(
+                "ppo.batch_size ({}) exceeds the rollout size n_steps*n_envs ({})",
+                self.batch_size,
+                self.n_steps * self.n_envs
+            );
         }
         for (name, v, lo, hi) in [
             ("ppo.gamma", self.gamma, 0.0, 1.0),
@@ -179,7 +183,12 @@ pub fn gae(
 
 /// PPO's clipped surrogate, `-mean(min(A·r, A·clip(r, 1-ε, 1+ε)))`, with `r = exp(logp - logp_old)`.
 /// Returns `(loss, ratio)`.
-pub fn clipped_surrogate(log_prob: &Tensor, old_log_prob: &Tensor, advantages: &Tensor, clip: f64) -> candle_core::Result<(Tensor, Tensor)> {
+pub fn clipped_surrogate(
+    log_prob: &Tensor,
+    old_log_prob: &Tensor,
+    advantages: &Tensor,
+    clip: f64,
+) -> candle_core::Result<(Tensor, Tensor)> {
     let ratio = (log_prob - old_log_prob)?.exp()?;
     let unclipped = (advantages * &ratio)?;
     let clipped = (advantages * ratio.clamp(1.0 - clip, 1.0 + clip)?)?;
@@ -199,7 +208,7 @@ fn normalize(x: &Tensor) -> candle_core::Result<Tensor> {
 }
 
 fn scalar(t: &Tensor) -> candle_core::Result<f64> {
-    Ok(t.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?)
+    t.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()
 }
 
 /// Everything one training run needs besides its output directory.
@@ -312,7 +321,8 @@ impl Trainer {
             ro.values.extend_from_slice(&values);
         }
         let last_values: Vec<f32> = self.policy.value(&self.policy.obs_tensor(&self.env.obs)?)?.to_vec1()?;
-        let (adv, ret) = gae(&ro.rewards, &ro.values, &ro.dones, &last_values, n_envs, self.cfg.gamma, self.cfg.gae_lambda);
+        let (adv, ret) =
+            gae(&ro.rewards, &ro.values, &ro.dones, &last_values, n_envs, self.cfg.gamma, self.cfg.gae_lambda);
         ro.advantages = adv;
         ro.returns = ret;
         self.timesteps += total;
@@ -323,7 +333,6 @@ impl Trainer {
     pub fn update(&mut self, ro: &Rollout) -> Result<UpdateStats> {
         let (d, a) = (self.policy.obs_dim, self.policy.act_dim);
         let n = ro.rewards.len();
-        let vars = self.policy.params.vars();
         let mut stats = UpdateStats::default();
         let mut indices: Vec<usize> = (0..n).collect();
         for _ in 0..self.cfg.n_epochs {
@@ -343,21 +352,23 @@ impl Trainer {
                 let log_prob = self.policy.log_prob(&mean, &actions)?;
                 let values = self.policy.value(&obs)?;
                 let advantages = if self.cfg.normalize_advantage { normalize(&advantages)? } else { advantages };
-                let (policy_loss, ratio) = clipped_surrogate(&log_prob, &old_log_prob, &advantages, self.cfg.clip_range)?;
+                let (policy_loss, ratio) =
+                    clipped_surrogate(&log_prob, &old_log_prob, &advantages, self.cfg.clip_range)?;
                 let value_loss = (returns - &values)?.sqr()?.mean_all()?;
                 let entropy_loss = self.policy.entropy()?.neg()?;
-                let mut loss = ((&policy_loss + (&entropy_loss * self.cfg.ent_coef)?)? + (&value_loss * self.cfg.vf_coef)?)?;
+                let mut loss =
+                    ((&policy_loss + (&entropy_loss * self.cfg.ent_coef)?)? + (&value_loss * self.cfg.vf_coef)?)?;
                 if let Some(aux) = self.policy.actor.aux_loss(&obs)? {
                     loss = (loss + aux)?;
                 }
 
-                let mut grads = loss.backward()?;
-                let grad_norm = clip_grad_norm(&vars, &mut grads, self.cfg.max_grad_norm)?;
-                self.optimizer.step(&grads)?;
+                let grad_norm = self.optimizer.step(&loss.backward()?, Some(self.cfg.max_grad_norm))?;
 
                 let log_ratio = (&log_prob - &old_log_prob)?;
                 let approx_kl = scalar(&((ratio.clone() - 1.0)? - log_ratio)?.mean_all()?)?;
-                let clipped = scalar(&(ratio - 1.0)?.abs()?.gt(self.cfg.clip_range)?.to_dtype(candle_core::DType::F32)?.mean_all()?)?;
+                let clipped = scalar(
+                    &(ratio - 1.0)?.abs()?.gt(self.cfg.clip_range)?.to_dtype(candle_core::DType::F32)?.mean_all()?,
+                )?;
                 stats.add(&[
                     scalar(&policy_loss)?,
                     scalar(&value_loss)?,
@@ -385,7 +396,10 @@ impl Trainer {
             (f64::NAN, f64::NAN)
         } else {
             let k = self.ep_returns.len() as f64;
-            (self.ep_returns.iter().map(|e| e.0).sum::<f64>() / k, self.ep_returns.iter().map(|e| e.1 as f64).sum::<f64>() / k)
+            (
+                self.ep_returns.iter().map(|e| e.0).sum::<f64>() / k,
+                self.ep_returns.iter().map(|e| e.1 as f64).sum::<f64>() / k,
+            )
         };
         let m = IterationMetrics {
             iteration: self.iteration,
@@ -414,7 +428,11 @@ impl Trainer {
     }
 
     /// Train until at least `total_timesteps` environment steps (whole rollouts, as SB3).
-    pub fn run(&mut self, total_timesteps: usize, observer: &mut dyn FnMut(&IterationMetrics)) -> Result<Vec<IterationMetrics>> {
+    pub fn run(
+        &mut self,
+        total_timesteps: usize,
+        observer: &mut dyn FnMut(&IterationMetrics),
+    ) -> Result<Vec<IterationMetrics>> {
         let mut all = Vec::new();
         while self.timesteps < total_timesteps {
             let m = self.iterate().with_context(|| format!("training iteration {}", self.iteration + 1))?;

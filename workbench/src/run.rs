@@ -64,8 +64,10 @@ impl MetricsCsv {
 pub fn progress_bar(total: u64, label: &str) -> ProgressBar {
     let bar = ProgressBar::new(total);
     bar.set_style(
-        ProgressStyle::with_template("{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} steps ({per_sec}, eta {eta}) {msg}")
-            .expect("valid template"),
+        ProgressStyle::with_template(
+            "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} steps ({per_sec}, eta {eta}) {msg}",
+        )
+        .expect("valid template"),
     );
     bar.set_prefix(label.to_string());
     bar
@@ -120,8 +122,9 @@ pub struct LoadedRun {
 
 pub fn load(dir: &Path) -> Result<LoadedRun> {
     let cfg_path = dir.join(CONFIG);
-    let text = std::fs::read_to_string(&cfg_path)
-        .with_context(|| format!("{} is not a run directory (no {CONFIG}); train one with `workbench train`", dir.display()))?;
+    let text = std::fs::read_to_string(&cfg_path).with_context(|| {
+        format!("{} is not a run directory (no {CONFIG}); train one with `workbench train`", dir.display())
+    })?;
     let config = TrainConfig::from_toml(&text, &cfg_path.display().to_string())?;
     config.validate()?;
     let model = dir.join(MODEL);

@@ -21,8 +21,10 @@ mod tests {
 
     #[test]
     fn training_and_evaluation_seeds_never_collide() {
-        let train: std::collections::HashSet<u64> =
-            (0..50).flat_map(|s| (0..64).map(move |i| train_env_seed(s, i))).chain([train_env_seed(MAX_SEED, 65535)]).collect();
+        let train: std::collections::HashSet<u64> = (0..50)
+            .flat_map(|s| (0..64).map(move |i| train_env_seed(s, i)))
+            .chain([train_env_seed(MAX_SEED, 65535)])
+            .collect();
         for s in (0..50).chain([MAX_SEED]) {
             for k in 0..1000 {
                 assert!(!train.contains(&eval_episode_seed(s, k)));

@@ -78,7 +78,8 @@ pub fn median_length(lengths: &[usize]) -> usize {
 /// spectrum. Returns `(sm_per_kept_episode, median_length)`.
 pub fn episode_smoothness(episodes: &[Trajectory]) -> (Vec<f64>, usize) {
     let median = median_length(&episodes.iter().map(|e| e.len()).collect::<Vec<_>>());
-    let per_episode = episodes.iter().filter(|e| e.len() >= median && median >= 2).map(|e| smoothness(&e[..median])).collect();
+    let per_episode =
+        episodes.iter().filter(|e| e.len() >= median && median >= 2).map(|e| smoothness(&e[..median])).collect();
     (per_episode, median)
 }
 
@@ -98,7 +99,8 @@ mod tests {
         // a·sin(2π·k0·t/N) puts amplitude a in bin k0 and nothing elsewhere, so
         // Sm = a · k0/(n-1) / n with n = N/2.
         let (n_samples, k0, a) = (256usize, 19usize, 0.8);
-        let x: Vec<f64> = (0..n_samples).map(|t| a * (2.0 * PI * k0 as f64 * t as f64 / n_samples as f64).sin()).collect();
+        let x: Vec<f64> =
+            (0..n_samples).map(|t| a * (2.0 * PI * k0 as f64 * t as f64 / n_samples as f64).sin()).collect();
         let spectrum = amplitude_spectrum(&x);
         assert_eq!(spectrum.len(), 128);
         assert!((spectrum[k0] - a).abs() < 1e-12);

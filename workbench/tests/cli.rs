@@ -53,7 +53,10 @@ fn rollout_rejects_bad_action_files_without_writing() {
     let out = tmp.path().join("rollout.csv");
     let out_s = out.display().to_string();
     let wrong_cols = write(tmp.path(), "a.csv", "a0\n0.1\n0.2\n");
-    assert_fails_with(&wb(&["rollout", "--task", "reacher", "--actions", &wrong_cols, "--out", &out_s]), "1 columns but 2");
+    assert_fails_with(
+        &wb(&["rollout", "--task", "reacher", "--actions", &wrong_cols, "--out", &out_s]),
+        "1 columns but 2",
+    );
     let ragged = write(tmp.path(), "b.csv", "a0,a1\n0.1,0.2\n0.3\n");
     assert_fails_with(&wb(&["rollout", "--task", "reacher", "--actions", &ragged, "--out", &out_s]), "line 3");
     let text = write(tmp.path(), "c.csv", "a0,a1\n0.1,0.2\n0.3,abc\n");
@@ -71,7 +74,17 @@ fn rollout_replays_from_reset_and_stops_at_the_episode_end() {
     let rows: Vec<String> = (0..205).map(|t| format!("{}", (t as f64 * 0.1).sin())).collect();
     let actions = write(tmp.path(), "u.csv", &format!("u\n{}\n", rows.join("\n")));
     let out = tmp.path().join("r.csv");
-    let o = wb(&["rollout", "--task", "pendulum", "--seed", "3", "--actions", &actions, "--out", &out.display().to_string()]);
+    let o = wb(&[
+        "rollout",
+        "--task",
+        "pendulum",
+        "--seed",
+        "3",
+        "--actions",
+        &actions,
+        "--out",
+        &out.display().to_string(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
     let lines: Vec<&str> = text.lines().collect();
@@ -117,7 +130,19 @@ fn smoothness_of_a_logged_sine_is_the_closed_form_and_printed_last() {
 fn train_then_eval_json_reports_the_documented_keys() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run").display().to_string();
-    let o = wb(&["train", "--task", "pendulum", "--steps", "512", "--set", "ppo.n_steps=256", "--episodes", "2", "--out", &out]);
+    let o = wb(&[
+        "train",
+        "--task",
+        "pendulum",
+        "--steps",
+        "512",
+        "--set",
+        "ppo.n_steps=256",
+        "--episodes",
+        "2",
+        "--out",
+        &out,
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     for f in ["config.toml", "metrics.csv", "model.safetensors", "eval.json"] {
         assert!(Path::new(&out).join(f).exists(), "{f} missing");

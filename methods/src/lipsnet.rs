@@ -1,0 +1,431 @@
+//! LipsNet-L (Song et al., ICML 2023) as the actor mean: a(x) = K(x)·f(x) / (‖J_f(x)‖_F + ε).
+//!
+//! The reference (`xjsong99/LipsNet/lipsnet.py`) gets J_f from `vmap(jacrev(f))` and needs a
+//! double backward; candle has no second-order autodiff (rust-stack.md §2.1). Here J_f is built
+//! analytically in the forward pass from ordinary ops, J = W_L·diag(φ'(z_{L−1}))·W_{L−1}⋯diag(φ'(z₁))·W₁
+//! (methods.md §4.6), with φ' a differentiable function of z, so first-order autodiff through it
+//! is the exact gradient of the reference's forward value.
+//!
+//! Differences from the reference, on purpose:
+//! * the K regulariser λ·mean K² is returned by [`LipsNet::aux_loss`] for the PPO loss instead of
+//!   being back-propagated inside `forward` (the zero_grad-ordering pitfall, methods.md §4.3);
+//! * no tanh squash of the output (`squash_action=False`, as every Gaussian-PPO port does, §4.5);
+//! * K always ends with softplus (the reference constructor default `nn.Identity` is a bug, §4.4).
+
+use crate::activation::softplus;
+use crate::mlp::Linear;
+use crate::{Activation, ParamStore, Rng, init};
+use candle_core::{Result, Tensor};
+use serde::{Deserialize, Serialize};
+
+/// Added under the square root of ‖J‖_F so that J = 0 (e.g. dead ReLUs, zero weights) has a finite
+/// gradient; negligible next to any real Jacobian (methods.md §4.6, "safe norm").
+const NORM_TINY: f64 = 1e-12;
+
+/// LipsNet-L hyperparameters. Defaults are the seed paper's Gymnasium values (its hyperparameter
+/// table, collected in methods.md §9).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LipsNetConfig {
+    /// Hidden sizes of f. Seed Gymnasium: [64, 64] (methods.md §4.5, §9).
+    pub f_hidden: Vec<usize>,
+    /// Hidden activation of f. Seed Gymnasium: ELU (methods.md §4.5, §9); the reference code's
+    /// default is ReLU.
+    pub f_activation: Activation,
+    /// Hidden sizes of the K network (its output is one unit). Seed Gymnasium: [32] (methods.md §9).
+    pub k_hidden: Vec<usize>,
+    /// Hidden activation of K. Seed and reference: Tanh (methods.md §4.1, §9).
+    pub k_activation: Activation,
+    /// Added to the bias of K's last Linear, before the softplus, as the reference does
+    /// (`self.k[-2].bias.data += k_init`). Seed Gymnasium: 1 (methods.md §4.4, §9), so
+    /// K ≈ softplus(1) ≈ 1.31 at init, not 1.
+    pub k_init: f64,
+    /// Weight λ of the K regulariser λ·mean_b K(x_b)². Seed Gymnasium: 0.1 (methods.md §4.3, §9).
+    pub lambda: f64,
+    /// ε in the denominator ‖J‖_F + ε. Seed and reference: 1e-4 (methods.md §4.1, §9).
+    pub eps: f64,
+}
+
+impl Default for LipsNetConfig {
+    fn default() -> Self {
+        Self {
+            f_hidden: vec![64, 64],
+            f_activation: Activation::Elu,
+            k_hidden: vec![32],
+            k_activation: Activation::Tanh,
+            k_init: 1.0,
+            lambda: 0.1,
+            eps: 1e-4,
+        }
+    }
+}
+
+/// A LipsNet-L actor mean. Parameters are `{name}.f.{i}.*`, `{name}.f.out.*`, `{name}.k.{i}.*`,
+/// `{name}.k.out.*` (`weight` (out, in), `bias`).
+#[derive(Clone)]
+pub struct LipsNet {
+    f_hidden: Vec<Linear>,
+    f_out: Linear,
+    f_act: Activation,
+    k_hidden: Vec<Linear>,
+    k_out: Linear,
+    k_act: Activation,
+    lambda: f64,
+    eps: f64,
+}
+
+/// One Linear with the reference's init: weight kaiming-normal (fan_in, gain √2) if the next module
+/// is ReLU, otherwise xavier-normal (gain 1); bias PyTorch's default U(±1/√fan_in), plus `bias_shift`.
+fn reference_linear(
+    ps: &mut ParamStore,
+    name: &str,
+    inp: usize,
+    out: usize,
+    next: Option<Activation>,
+    bias_shift: f64,
+    rng: &mut Rng,
+) -> Result<Linear> {
+    let std =
+        if next == Some(Activation::Relu) { (2.0 / inp as f64).sqrt() } else { (2.0 / (inp + out) as f64).sqrt() };
+    let w: Vec<f32> = init::standard_normal(out * inp, rng).into_iter().map(|z| (z as f64 * std) as f32).collect();
+    let b: Vec<f32> = init::uniform(out, 1.0 / (inp as f64).sqrt(), rng)
+        .into_iter()
+        .map(|b| (b as f64 + bias_shift) as f32)
+        .collect();
+    let weight = ps.add(format!("{name}.weight"), w, &[out, inp])?;
+    let bias = ps.add(format!("{name}.bias"), b, &[out])?;
+    Ok(Linear { weight, bias })
+}
+
+/// Hidden layers with `act` before each, and a linear last layer, all initialised as the reference.
+fn reference_mlp(
+    ps: &mut ParamStore,
+    name: &str,
+    sizes: (usize, &[usize], usize),
+    act: Activation,
+    last_bias_shift: f64,
+    rng: &mut Rng,
+) -> Result<(Vec<Linear>, Linear)> {
+    let (inp, hidden, out) = sizes;
+    let mut layers = Vec::with_capacity(hidden.len());
+    let mut prev = inp;
+    for (i, &h) in hidden.iter().enumerate() {
+        layers.push(reference_linear(ps, &format!("{name}.{i}"), prev, h, Some(act), 0.0, rng)?);
+        prev = h;
+    }
+    // The last Linear is followed by Identity (f) or Softplus (K): xavier either way.
+    let last = reference_linear(ps, &format!("{name}.out"), prev, out, None, last_bias_shift, rng)?;
+    Ok((layers, last))
+}
+
+impl LipsNet {
+    pub fn new(
+        ps: &mut ParamStore,
+        name: &str,
+        in_dim: usize,
+        out_dim: usize,
+        cfg: &LipsNetConfig,
+        rng: &mut Rng,
+    ) -> Result<Self> {
+        let (f_hidden, f_out) =
+            reference_mlp(ps, &format!("{name}.f"), (in_dim, &cfg.f_hidden, out_dim), cfg.f_activation, 0.0, rng)?;
+        let (k_hidden, k_out) =
+            reference_mlp(ps, &format!("{name}.k"), (in_dim, &cfg.k_hidden, 1), cfg.k_activation, cfg.k_init, rng)?;
+        Ok(Self {
+            f_hidden,
+            f_out,
+            f_act: cfg.f_activation,
+            k_hidden,
+            k_out,
+            k_act: cfg.k_activation,
+            lambda: cfg.lambda,
+            eps: cfg.eps,
+        })
+    }
+
+    /// f(x), shape (B, out), and Jᵀ (B, in, out). The transposed Jacobian is what is carried
+    /// through the layers: Jᵀ_l = (Jᵀ_{l−1} @ W_lᵀ)·φ'(z_l)[:, None, :] keeps the rank-2 weight on
+    /// the right, which candle multiplies as one (B·in, ·) matmul without copying W per sample.
+    fn f_and_jacobian_t(&self, x: &Tensor) -> Result<(Tensor, Tensor)> {
+        let mut h = x.clone();
+        let mut jt: Option<Tensor> = None;
+        for layer in &self.f_hidden {
+            let z = layer.forward(&h)?;
+            let d = self.f_act.derivative(&z)?.unsqueeze(1)?; // (B, 1, H)
+            let wt = layer.weight.as_tensor().t()?; // (in_l, H)
+            jt = Some(match jt {
+                None => wt.unsqueeze(0)?.broadcast_mul(&d)?,
+                Some(j) => j.broadcast_matmul(&wt)?.broadcast_mul(&d)?,
+            });
+            h = self.f_act.forward(&z)?;
+        }
+        let f = self.f_out.forward(&h)?;
+        let wt = self.f_out.weight.as_tensor().t()?;
+        let jt = match jt {
+            // No hidden layer: J = W for every sample.
+            None => wt.unsqueeze(0)?.broadcast_as((x.dim(0)?, wt.dim(0)?, wt.dim(1)?))?.contiguous()?,
+            Some(j) => j.broadcast_matmul(&wt)?,
+        };
+        Ok((f, jt))
+    }
+
+    /// The unnormalised f(x), (B, out).
+    pub fn f_value(&self, x: &Tensor) -> Result<Tensor> {
+        let mut h = x.clone();
+        for layer in &self.f_hidden {
+            h = self.f_act.forward(&layer.forward(&h)?)?;
+        }
+        self.f_out.forward(&h)
+    }
+
+    /// sqrt(Σ J² + tiny) per sample, (B, 1).
+    fn frobenius(jt: &Tensor) -> Result<Tensor> {
+        (jt.sqr()?.sum((1, 2))? + NORM_TINY)?.sqrt()?.unsqueeze(1)
+    }
+
+    /// The Jacobian ∂f/∂x per sample, shape (B, out, in) (f, not the normalised output).
+    pub fn jacobian(&self, x: &Tensor) -> Result<Tensor> {
+        self.f_and_jacobian_t(x)?.1.transpose(1, 2)?.contiguous()
+    }
+
+    /// K(x) = softplus(MLP_K(x)), shape (B, 1).
+    pub fn k_value(&self, x: &Tensor) -> Result<Tensor> {
+        let mut h = x.clone();
+        for layer in &self.k_hidden {
+            h = self.k_act.forward(&layer.forward(&h)?)?;
+        }
+        softplus(&self.k_out.forward(&h)?)
+    }
+
+    /// The action mean K(x)·f(x)/(‖J_f(x)‖_F + ε), (B, out). `train` changes nothing here.
+    pub fn forward(&self, x: &Tensor, _train: bool) -> Result<Tensor> {
+        let (f, jt) = self.f_and_jacobian_t(x)?;
+        let denom = (Self::frobenius(&jt)? + self.eps)?;
+        self.k_value(x)?.broadcast_mul(&f)?.broadcast_div(&denom)
+    }
+
+    /// λ·mean_b K(x_b)², a scalar (methods.md §4.3: added once per minibatch to the PPO loss).
+    pub fn aux_loss(&self, x: &Tensor) -> Result<Option<Tensor>> {
+        Ok(Some((self.k_value(x)?.sqr()?.mean_all()? * self.lambda)?))
+    }
+
+    /// `lipsnet_k_mean` (mean K over the batch) and `lipsnet_jacobian_norm_mean` (mean ‖J_f‖_F).
+    pub fn stats(&self, x: &Tensor) -> Result<Vec<(&'static str, f64)>> {
+        let k = self.k_value(x)?.mean_all()?.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?;
+        let (_, jt) = self.f_and_jacobian_t(x)?;
+        let jn = Self::frobenius(&jt)?.mean_all()?.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?;
+        Ok(vec![("lipsnet_k_mean", k), ("lipsnet_jacobian_norm_mean", jn)])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{DType, Device, Var};
+    use rand::SeedableRng;
+
+    const IN: usize = 5;
+    const OUT: usize = 3;
+
+    fn small_cfg(act: Activation) -> LipsNetConfig {
+        LipsNetConfig { f_hidden: vec![7, 6], f_activation: act, k_hidden: vec![4], ..Default::default() }
+    }
+
+    fn to_f64_linear(l: &Linear) -> Linear {
+        Linear {
+            weight: Var::from_tensor(&l.weight.as_tensor().to_dtype(DType::F64).unwrap()).unwrap(),
+            bias: Var::from_tensor(&l.bias.as_tensor().to_dtype(DType::F64).unwrap()).unwrap(),
+        }
+    }
+
+    /// The same network with F64 variables, so finite differences are precise.
+    fn to_f64(n: &LipsNet) -> LipsNet {
+        LipsNet {
+            f_hidden: n.f_hidden.iter().map(to_f64_linear).collect(),
+            f_out: to_f64_linear(&n.f_out),
+            k_hidden: n.k_hidden.iter().map(to_f64_linear).collect(),
+            k_out: to_f64_linear(&n.k_out),
+            ..n.clone()
+        }
+    }
+
+    fn vars(n: &LipsNet) -> Vec<Var> {
+        let mut v = vec![];
+        for l in n.f_hidden.iter().chain([&n.f_out]).chain(&n.k_hidden).chain([&n.k_out]) {
+            v.push(l.weight.clone());
+            v.push(l.bias.clone());
+        }
+        v
+    }
+
+    fn build(act: Activation, seed: u64) -> (LipsNet, Tensor) {
+        let mut rng = Rng::seed_from_u64(seed);
+        let mut ps = ParamStore::new();
+        let net = LipsNet::new(&mut ps, "pi", IN, OUT, &small_cfg(act), &mut rng).unwrap();
+        let x: Vec<f64> = init::standard_normal(4 * IN, &mut rng).into_iter().map(|v| v as f64).collect();
+        let x = Tensor::from_vec(x, (4, IN), &Device::Cpu).unwrap();
+        (net, x)
+    }
+
+    fn flat(t: &Tensor) -> Vec<f64> {
+        t.to_dtype(DType::F64).unwrap().flatten_all().unwrap().to_vec1::<f64>().unwrap()
+    }
+
+    fn set_elem(v: &Var, i: usize, value: f64) {
+        let mut data = flat(v.as_tensor());
+        data[i] = value;
+        v.set(&Tensor::from_vec(data, v.shape(), &Device::Cpu).unwrap()).unwrap();
+    }
+
+    /// max |a − b| / max |b|.
+    fn rel_err(a: &[f64], b: &[f64]) -> f64 {
+        let scale = b.iter().fold(0f64, |m, v| m.max(v.abs()));
+        a.iter().zip(b).fold(0f64, |m, (x, y)| m.max((x - y).abs())) / scale
+    }
+
+    fn check_jacobian(act: Activation) {
+        let (net, x) = build(act, 11);
+        let net = to_f64(&net);
+        let j = flat(&net.jacobian(&x).unwrap()); // (B, OUT, IN)
+        let xs = flat(&x);
+        let b = x.dim(0).unwrap();
+        let h = 1e-6;
+        let mut fd = vec![0.0; b * OUT * IN];
+        for k in 0..IN {
+            let shifted = |s: f64| {
+                let mut v = xs.clone();
+                for r in 0..b {
+                    v[r * IN + k] += s;
+                }
+                flat(&net.f_value(&Tensor::from_vec(v, (b, IN), &Device::Cpu).unwrap()).unwrap())
+            };
+            let (fp, fm) = (shifted(h), shifted(-h));
+            for r in 0..b {
+                for o in 0..OUT {
+                    fd[(r * OUT + o) * IN + k] = (fp[r * OUT + o] - fm[r * OUT + o]) / (2.0 * h);
+                }
+            }
+        }
+        let e = rel_err(&j, &fd);
+        assert!(e < 1e-6, "{act:?}: analytic Jacobian vs central differences, relative error {e}");
+        // The f32 network (what training uses) agrees with the f64 reference to f32 precision.
+        let (net32, _) = build(act, 11);
+        let j32 = flat(&net32.jacobian(&x.to_dtype(DType::F32).unwrap()).unwrap());
+        let e32 = rel_err(&j32, &fd);
+        assert!(e32 < 1e-4, "{act:?}: f32 Jacobian relative error {e32}");
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences_elu() {
+        check_jacobian(Activation::Elu);
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences_tanh() {
+        check_jacobian(Activation::Tanh);
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences_relu() {
+        check_jacobian(Activation::Relu);
+    }
+
+    /// Σ a(x)² plus the K loss: touches f through f and through ‖J‖, and K.
+    fn objective(net: &LipsNet, x: &Tensor) -> Tensor {
+        let a = net.forward(x, true).unwrap();
+        (a.sqr().unwrap().sum_all().unwrap() + net.aux_loss(x).unwrap().unwrap()).unwrap()
+    }
+
+    fn check_param_gradients(act: Activation) {
+        let (net, x) = build(act, 5);
+        let net = to_f64(&net);
+        let grads = objective(&net, &x).backward().unwrap();
+        let h = 1e-6;
+        for (vi, v) in vars(&net).iter().enumerate() {
+            let g = flat(grads.get(v).expect("every parameter gets a gradient"));
+            let base = flat(v.as_tensor());
+            let mut fd = vec![0.0; base.len()];
+            for i in 0..base.len() {
+                set_elem(v, i, base[i] + h);
+                let lp = objective(&net, &x).to_scalar::<f64>().unwrap();
+                set_elem(v, i, base[i] - h);
+                let lm = objective(&net, &x).to_scalar::<f64>().unwrap();
+                set_elem(v, i, base[i]);
+                fd[i] = (lp - lm) / (2.0 * h);
+            }
+            let e = rel_err(&g, &fd);
+            assert!(e < 1e-5, "{act:?}: parameter {vi}: autodiff vs finite differences, relative error {e}");
+        }
+    }
+
+    #[test]
+    fn parameter_gradients_match_finite_differences_elu() {
+        check_param_gradients(Activation::Elu);
+    }
+
+    #[test]
+    fn parameter_gradients_match_finite_differences_tanh() {
+        check_param_gradients(Activation::Tanh);
+    }
+
+    #[test]
+    fn zero_f_weights_give_finite_gradients() {
+        for act in [Activation::Elu, Activation::Tanh, Activation::Relu] {
+            let (net, x) = build(act, 2);
+            for l in net.f_hidden.iter().chain([&net.f_out]) {
+                l.weight.set(&l.weight.zeros_like().unwrap()).unwrap();
+            }
+            let x = x.to_dtype(DType::F32).unwrap();
+            let a = net.forward(&x, true).unwrap();
+            assert!(flat(&a).iter().all(|v| v.is_finite()));
+            let grads = objective(&net, &x).backward().unwrap();
+            for v in vars(&net) {
+                let g = flat(grads.get(&v).unwrap());
+                assert!(g.iter().all(|v| v.is_finite()), "{act:?}: non-finite gradient {g:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn output_is_k_times_unit_jacobian_direction_and_defaults_hold() {
+        let cfg = LipsNetConfig::default();
+        assert_eq!(
+            (cfg.f_hidden.clone(), cfg.f_activation, cfg.k_hidden.clone()),
+            (vec![64, 64], Activation::Elu, vec![32])
+        );
+        assert_eq!((cfg.k_init, cfg.lambda, cfg.eps), (1.0, 0.1, 1e-4));
+        let mut rng = Rng::seed_from_u64(0);
+        let mut ps = ParamStore::new();
+        let net = LipsNet::new(&mut ps, "pi", IN, OUT, &cfg, &mut rng).unwrap();
+        // 2 f hidden + f out + 1 K hidden + K out, weight and bias each.
+        assert_eq!(ps.named().len(), 10);
+        assert!(ps.get("pi.k.out.bias").is_some() && ps.get("pi.f.1.weight").is_some());
+        let x = Tensor::from_vec(init::standard_normal(8 * IN, &mut rng), (8, IN), &Device::Cpu).unwrap();
+        let a = net.forward(&x, false).unwrap();
+        assert_eq!(a.dims(), &[8, OUT]);
+        // a = K·f/(‖J‖+ε) recomputed from the public pieces.
+        let k = flat(&net.k_value(&x).unwrap());
+        let f = flat(&net.f_value(&x).unwrap());
+        let j = flat(&net.jacobian(&x).unwrap());
+        let a = flat(&a);
+        for r in 0..8 {
+            let jn = j[r * OUT * IN..(r + 1) * OUT * IN].iter().map(|v| v * v).sum::<f64>().sqrt();
+            for o in 0..OUT {
+                let want = k[r] * f[r * OUT + o] / (jn + 1e-4);
+                assert!((a[r * OUT + o] - want).abs() < 1e-5 * want.abs().max(1.0));
+            }
+        }
+        // k_init = 1 enters before the softplus: K ≈ softplus(1 + small) at init, positive.
+        let k_mean = net.stats(&x).unwrap()[0].1;
+        assert!(k.iter().all(|v| *v > 0.0) && (0.6..2.5).contains(&k_mean), "K mean {k_mean}");
+        let aux = net.aux_loss(&x).unwrap().unwrap().to_scalar::<f32>().unwrap() as f64;
+        let want = 0.1 * k.iter().map(|v| v * v).sum::<f64>() / 8.0;
+        assert!((aux - want).abs() < 1e-6);
+    }
+
+    #[test]
+    fn is_send_and_sync() {
+        fn check<T: Send + Sync>() {}
+        check::<LipsNet>();
+    }
+}

@@ -1,0 +1,348 @@
+//! Local SN (Takase et al., arXiv:2012.13744, as used by the seed paper): the vanilla actor-mean
+//! MLP with its OUTPUT layer spectrally normalised, W_sn = δ·W/σ(W) (methods.md §6).
+//!
+//! σ is estimated as `torch.nn.utils.spectral_norm` (old hook API) does (methods.md §6.1):
+//! persistent vectors u (out) and v (in), one power iteration without gradient per training
+//! forward, σ = uᵀWv differentiable w.r.t. W only. Rollout/eval forwards use the stored u, v and
+//! do not advance them (SB3 puts the policy in eval mode for rollouts, §6.2).
+
+use crate::mlp::Mlp;
+use crate::{Activation, ParamStore, Rng, init};
+use candle_core::{DType, Result, Tensor};
+use serde::{Deserialize, Serialize};
+use std::sync::{Arc, Mutex};
+
+/// `normalize(x) = x / max(‖x‖, eps)` and the σ guard, as PyTorch's `eps=1e-12` (methods.md §6.1).
+const SN_EPS: f64 = 1e-12;
+
+/// Local SN hyperparameters. Defaults: the seed paper's Gymnasium values (its hyperparameter
+/// table: output layer only, δ = 1; methods.md §6, §9) and PyTorch's `spectral_norm` defaults.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LocalSnConfig {
+    /// Hidden sizes; as the vanilla actor, [64, 64] (the seed compares against the same MLP).
+    pub hidden: Vec<usize>,
+    /// Hidden activation; as the vanilla actor, tanh (SB3 PPO default).
+    pub activation: Activation,
+    /// Target spectral norm δ of the output layer: W_sn = δ·W/σ. Seed: 1 (methods.md §6, §9).
+    pub delta: f64,
+    /// Power iterations per training forward. PyTorch `n_power_iterations` default: 1
+    /// (methods.md §6.1, §9).
+    pub power_iterations: usize,
+    /// Power iterations run once at construction. 0 = the old hook API
+    /// `torch.nn.utils.spectral_norm`, which has no warm-up (what "SN" meant when the method was
+    /// published); 15 = the newer `torch.nn.utils.parametrizations.spectral_norm` (methods.md §6.1).
+    pub warmup_iterations: usize,
+}
+
+impl Default for LocalSnConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![64, 64],
+            activation: Activation::Tanh,
+            delta: 1.0,
+            power_iterations: 1,
+            warmup_iterations: 0,
+        }
+    }
+}
+
+/// The power-iteration vectors: u ∈ R^out, v ∈ R^in.
+#[derive(Debug, Clone, PartialEq)]
+struct PowerState {
+    u: Vec<f32>,
+    v: Vec<f32>,
+}
+
+/// A Local-SN actor mean. Parameters as [`Mlp`] (`{name}.{i}.*`, `{name}.out.*`, the latter being
+/// the unnormalised W). Cloning gives another handle to the same network: weights (`Var`s) and
+/// power-iteration state are shared, so a clone never drifts from the original.
+#[derive(Clone)]
+pub struct LocalSn {
+    mlp: Mlp,
+    delta: f64,
+    power_iterations: usize,
+    state: Arc<Mutex<PowerState>>,
+}
+
+fn normalize(x: &mut [f64]) {
+    let n = x.iter().map(|v| v * v).sum::<f64>().sqrt().max(SN_EPS);
+    x.iter_mut().for_each(|v| *v /= n);
+}
+
+/// `iterations` steps of v ← normalize(Wᵀu), u ← normalize(Wv) on a row-major (out, in) W,
+/// in f64 on the host (W is tiny; this is the no-grad part).
+fn power_iterate(w: &[f64], out: usize, inp: usize, state: &mut PowerState, iterations: usize) {
+    let mut u: Vec<f64> = state.u.iter().map(|x| *x as f64).collect();
+    let mut v: Vec<f64> = state.v.iter().map(|x| *x as f64).collect();
+    for _ in 0..iterations {
+        for (k, vk) in v.iter_mut().enumerate() {
+            *vk = (0..out).map(|i| w[i * inp + k] * u[i]).sum();
+        }
+        normalize(&mut v);
+        for (i, ui) in u.iter_mut().enumerate() {
+            *ui = (0..inp).map(|k| w[i * inp + k] * v[k]).sum();
+        }
+        normalize(&mut u);
+    }
+    state.u = u.into_iter().map(|x| x as f32).collect();
+    state.v = v.into_iter().map(|x| x as f32).collect();
+}
+
+fn random_unit(n: usize, rng: &mut Rng) -> Vec<f32> {
+    let mut x: Vec<f64> = init::standard_normal(n, rng).into_iter().map(|v| v as f64).collect();
+    normalize(&mut x);
+    x.into_iter().map(|v| v as f32).collect()
+}
+
+impl LocalSn {
+    /// SB3 init (hidden orthogonal gain √2, output gain 0.01, zero biases), then u, v =
+    /// normalize(N(0, I)) drawn from `rng` (PyTorch draws them at registration, §6.1).
+    pub fn new(
+        ps: &mut ParamStore,
+        name: &str,
+        in_dim: usize,
+        out_dim: usize,
+        cfg: &LocalSnConfig,
+        rng: &mut Rng,
+    ) -> Result<Self> {
+        let mlp = Mlp::new(ps, name, (in_dim, &cfg.hidden, out_dim), cfg.activation, 0.01, rng)?;
+        let out = mlp.output.out_dim();
+        let inp = mlp.output.in_dim();
+        let state = PowerState { u: random_unit(out, rng), v: random_unit(inp, rng) };
+        let net =
+            Self { mlp, delta: cfg.delta, power_iterations: cfg.power_iterations, state: Arc::new(Mutex::new(state)) };
+        if cfg.warmup_iterations > 0 {
+            net.iterate(cfg.warmup_iterations)?;
+        }
+        Ok(net)
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, PowerState> {
+        // The state is two plain vectors, always consistent between statements: a panic elsewhere
+        // while holding the lock cannot leave it half-written, so poisoning is ignored.
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn iterate(&self, iterations: usize) -> Result<()> {
+        let w = self.mlp.output.weight.as_tensor();
+        let (out, inp) = w.dims2()?;
+        let w = w.to_dtype(DType::F64)?.flatten_all()?.to_vec1::<f64>()?;
+        power_iterate(&w, out, inp, &mut self.lock(), iterations);
+        Ok(())
+    }
+
+    /// σ = uᵀWv from the stored u, v (constants), differentiable w.r.t. W, guarded ≥ 1e-12; (1, 1).
+    fn sigma(&self) -> Result<Tensor> {
+        let w = self.mlp.output.weight.as_tensor();
+        let (out, inp) = w.dims2()?;
+        let (u, v) = {
+            let s = self.lock();
+            (s.u.clone(), s.v.clone())
+        };
+        let dev = w.device();
+        let u = Tensor::from_vec(u, (1, out), dev)?.to_dtype(w.dtype())?;
+        let v = Tensor::from_vec(v, (inp, 1), dev)?.to_dtype(w.dtype())?;
+        u.matmul(w)?.matmul(&v)?.maximum(SN_EPS)
+    }
+
+    /// δ·W/σ with the stored u, v — the output weight a rollout forward uses.
+    pub fn normalized_output_weight(&self) -> Result<Tensor> {
+        self.mlp.output.weight.as_tensor().broadcast_div(&self.sigma()?)? * self.delta
+    }
+
+    /// The action mean, (B, out). A training forward first advances the power iteration.
+    pub fn forward(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        if train && self.power_iterations > 0 {
+            self.iterate(self.power_iterations)?;
+        }
+        let h = self.mlp.features(x)?;
+        self.mlp.output.forward_with(&h, &self.normalized_output_weight()?)
+    }
+
+    /// Local SN has no extra loss term.
+    pub fn aux_loss(&self, _x: &Tensor) -> Result<Option<Tensor>> {
+        Ok(None)
+    }
+
+    /// `sn_sigma`: the current estimate uᵀWv of the unnormalised output layer's spectral norm.
+    pub fn stats(&self, _x: &Tensor) -> Result<Vec<(&'static str, f64)>> {
+        let s = self.sigma()?.to_dtype(DType::F64)?.flatten_all()?.to_vec1::<f64>()?[0];
+        Ok(vec![("sn_sigma", s)])
+    }
+
+    /// (u, v), for checkpoints (PyTorch saves them as the buffers `weight_u`, `weight_v`).
+    pub fn power_state(&self) -> (Vec<f32>, Vec<f32>) {
+        let s = self.lock();
+        (s.u.clone(), s.v.clone())
+    }
+
+    /// Restore (u, v) from a checkpoint; lengths must be (out, in) of the output layer.
+    pub fn set_power_state(&self, u: Vec<f32>, v: Vec<f32>) -> Result<()> {
+        let (out, inp) = (self.mlp.output.out_dim(), self.mlp.output.in_dim());
+        if u.len() != out || v.len() != inp {
+            return Err(candle_core::Error::Msg(format!(
+                "spectral-norm state has |u| = {}, |v| = {}; the output layer is {out}×{inp}",
+                u.len(),
+                v.len()
+            )));
+        }
+        *self.lock() = PowerState { u, v };
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{Device, Var};
+    use nalgebra::DMatrix;
+    use rand::SeedableRng;
+
+    const IN: usize = 6;
+    const OUT: usize = 3;
+    const LR: f64 = 1e-3;
+
+    fn build(seed: u64, cfg: &LocalSnConfig) -> (LocalSn, ParamStore, Rng) {
+        let mut rng = Rng::seed_from_u64(seed);
+        let mut ps = ParamStore::new();
+        let net = LocalSn::new(&mut ps, "pi", IN, OUT, cfg, &mut rng).unwrap();
+        (net, ps, rng)
+    }
+
+    fn flat(t: &Tensor) -> Vec<f64> {
+        t.to_dtype(DType::F64).unwrap().flatten_all().unwrap().to_vec1::<f64>().unwrap()
+    }
+
+    fn largest_singular_value(w: &Tensor) -> f64 {
+        let (r, c) = w.dims2().unwrap();
+        DMatrix::from_row_slice(r, c, &flat(w)).singular_values().max()
+    }
+
+    fn batch(rng: &mut Rng, b: usize) -> Tensor {
+        Tensor::from_vec(init::standard_normal(b * IN, rng), (b, IN), &Device::Cpu).unwrap()
+    }
+
+    #[test]
+    fn training_keeps_output_spectral_norm_at_delta_and_rollouts_leave_u_v_alone() {
+        let (net, ps, mut rng) = build(7, &LocalSnConfig::default());
+        // Plain SGD, so the test does not depend on the optimiser's API.
+        let sgd = |grads: &candle_core::backprop::GradStore| {
+            for v in ps.vars() {
+                if let Some(g) = grads.get(&v) {
+                    v.set(&(v.as_tensor() - (g * LR).unwrap()).unwrap()).unwrap();
+                }
+            }
+        };
+        // A target far outside what a norm-1 output layer can reach, so W keeps moving.
+        let target = Tensor::from_vec(vec![5f32, -3.0, 2.0], (1, OUT), &Device::Cpu).unwrap();
+        let mut sigmas = vec![largest_singular_value(net.mlp.output.weight.as_tensor())];
+        for _ in 0..50 {
+            let x = batch(&mut rng, 32);
+            let a = net.forward(&x, true).unwrap();
+            let loss = a.broadcast_sub(&target).unwrap().sqr().unwrap().mean_all().unwrap();
+            sgd(&loss.backward().unwrap());
+            sigmas.push(largest_singular_value(net.mlp.output.weight.as_tensor()));
+        }
+        // W itself has moved well away from its 0.01-gain init (σ_max = 0.01): the normalisation
+        // is doing work.
+        assert!(sigmas.last().unwrap() / sigmas[0] > 2.0, "W's spectral norm barely moved: {sigmas:?}");
+        // The weight the next training forward uses (after its power iteration) has norm δ = 1.
+        let x = batch(&mut rng, 4);
+        net.forward(&x, true).unwrap();
+        let s = largest_singular_value(&net.normalized_output_weight().unwrap());
+        assert!((1.0 - 1e-6..=1.0 + 1e-3).contains(&s), "σ_max(W_sn) = {s}");
+        // sn_sigma is the estimate of σ_max(W).
+        let est = net.stats(&x).unwrap()[0].1;
+        let truth = largest_singular_value(net.mlp.output.weight.as_tensor());
+        assert!((est - truth).abs() <= 1e-3 * truth, "estimate {est} vs {truth}");
+
+        // Rollout forwards (and stats) do not touch u, v; a training forward does.
+        let before = net.power_state();
+        let a1 = net.forward(&x, false).unwrap();
+        let a2 = net.forward(&batch(&mut rng, 8), false).unwrap();
+        net.stats(&x).unwrap();
+        assert_eq!(net.power_state(), before);
+        assert_eq!(a1.dims(), &[4, OUT]);
+        assert_eq!(a2.dims(), &[8, OUT]);
+        // Move W, then train-forward: the iteration follows W.
+        let w = net.mlp.output.weight.as_tensor();
+        let (o, i) = w.dims2().unwrap();
+        let noise = Tensor::from_vec(init::standard_normal(o * i, &mut rng), (o, i), &Device::Cpu).unwrap();
+        net.mlp.output.weight.set(&(w + (noise * 0.5).unwrap()).unwrap()).unwrap();
+        net.forward(&x, true).unwrap();
+        assert_ne!(net.power_state(), before);
+    }
+
+    #[test]
+    fn without_training_forwards_the_estimate_is_stale() {
+        // Guards the test above from passing trivially: a random u, v underestimate σ, so
+        // W/σ has norm well above 1 until the iteration runs.
+        let (net, _, _) = build(7, &LocalSnConfig { warmup_iterations: 0, ..Default::default() });
+        let w = net.mlp.output.weight.as_tensor();
+        let (u, v) = net.power_state();
+        let u_norm = u.iter().map(|x| (x * x) as f64).sum::<f64>().sqrt();
+        let v_norm = v.iter().map(|x| (x * x) as f64).sum::<f64>().sqrt();
+        assert!((u_norm - 1.0).abs() < 1e-6 && (v_norm - 1.0).abs() < 1e-6);
+        // Make the output layer's spectrum uneven so a random direction misses the top one.
+        let scaled =
+            w.broadcast_mul(&Tensor::from_vec(vec![1f32, 0.1, 0.01], (OUT, 1), &Device::Cpu).unwrap()).unwrap();
+        net.mlp.output.weight.set(&scaled).unwrap();
+        let stale = largest_singular_value(&net.normalized_output_weight().unwrap());
+        assert!(stale > 1.01, "stale σ_max(W_sn) = {stale}");
+        // A warm-up converges it.
+        net.iterate(30).unwrap();
+        let s = largest_singular_value(&net.normalized_output_weight().unwrap());
+        assert!((s - 1.0).abs() < 1e-4, "after warm-up σ_max(W_sn) = {s}");
+    }
+
+    #[test]
+    fn gradient_through_sigma_matches_finite_differences() {
+        // f64 copy so central differences are exact enough; u, v fixed (rollout forward).
+        let (net, _, mut rng) =
+            build(3, &LocalSnConfig { hidden: vec![5], warmup_iterations: 2, ..Default::default() });
+        let f64_var = |v: &Var| Var::from_tensor(&v.as_tensor().to_dtype(DType::F64).unwrap()).unwrap();
+        let mut mlp = net.mlp.clone();
+        for l in mlp.hidden.iter_mut().chain([&mut mlp.output]) {
+            l.weight = f64_var(&l.weight);
+            l.bias = f64_var(&l.bias);
+        }
+        let net = LocalSn { mlp, ..net };
+        let x = batch(&mut rng, 4).to_dtype(DType::F64).unwrap();
+        let loss = |n: &LocalSn| n.forward(&x, false).unwrap().sin().unwrap().sum_all().unwrap();
+        let w = net.mlp.output.weight.clone();
+        let g = flat(loss(&net).backward().unwrap().get(&w).unwrap());
+        let base = flat(w.as_tensor());
+        let h = 1e-6;
+        for i in 0..base.len() {
+            let mut p = base.clone();
+            p[i] += h;
+            w.set(&Tensor::from_vec(p.clone(), (OUT, 5), &Device::Cpu).unwrap()).unwrap();
+            let lp = loss(&net).to_scalar::<f64>().unwrap();
+            p[i] -= 2.0 * h;
+            w.set(&Tensor::from_vec(p, (OUT, 5), &Device::Cpu).unwrap()).unwrap();
+            let lm = loss(&net).to_scalar::<f64>().unwrap();
+            w.set(&Tensor::from_vec(base.clone(), (OUT, 5), &Device::Cpu).unwrap()).unwrap();
+            let fd = (lp - lm) / (2.0 * h);
+            assert!((g[i] - fd).abs() < 1e-6 * fd.abs().max(1.0), "dW[{i}]: autodiff {} vs fd {fd}", g[i]);
+        }
+    }
+
+    #[test]
+    fn power_state_round_trips_and_checks_lengths() {
+        let (net, _, _) = build(1, &LocalSnConfig::default());
+        let inp = net.mlp.output.in_dim();
+        assert_eq!(inp, 64, "v lives in the output layer's input space (the last hidden width)");
+        let (u, v) = (vec![1.0, 0.0, 0.0], vec![0.5; inp]);
+        net.set_power_state(u.clone(), v.clone()).unwrap();
+        assert_eq!(net.power_state(), (u, v));
+        assert!(net.set_power_state(vec![1.0], vec![0.0; inp]).is_err());
+        assert!(net.set_power_state(vec![0.0; OUT], vec![0.0; IN]).is_err());
+    }
+
+    #[test]
+    fn is_send_and_sync() {
+        fn check<T: Send + Sync>() {}
+        check::<LocalSn>();
+    }
+}
