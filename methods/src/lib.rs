@@ -13,12 +13,14 @@ pub mod l2c2;
 pub mod lipsnet;
 pub mod liu_lipschitz;
 pub mod local_sn;
+pub mod method;
 pub mod mlp;
 pub mod optim;
 pub mod params;
 
 pub use activation::Activation;
 pub use actor::ActorMean;
+pub use method::{Architecture, Family, Method, MethodParams, Regularizer};
 pub use mlp::Mlp;
 pub use optim::Adam;
 pub use params::ParamStore;

@@ -42,19 +42,26 @@ impl ParamStore {
         self.vars.iter().map(|(_, v)| v.elem_count()).sum()
     }
 
+    /// The variables as named tensors (for a checkpoint that adds more tensors).
+    pub fn tensors(&self) -> HashMap<String, Tensor> {
+        self.vars.iter().map(|(n, v)| (n.clone(), v.as_tensor().clone())).collect()
+    }
+
     pub fn save(&self, path: &Path) -> Result<()> {
-        let map: HashMap<String, Tensor> = self.vars.iter().map(|(n, v)| (n.clone(), v.as_tensor().clone())).collect();
-        candle_core::safetensors::save(&map, path)
+        candle_core::safetensors::save(&self.tensors(), path)
     }
 
     /// Overwrite every variable from a safetensors file written by [`ParamStore::save`] for
     /// the same architecture; a missing name or a shape mismatch is an error.
     pub fn load(&self, path: &Path) -> Result<()> {
-        let map = candle_core::safetensors::load(path, &Device::Cpu)?;
+        self.load_map(&candle_core::safetensors::load(path, &Device::Cpu)?)
+    }
+
+    /// Overwrite every variable from `map` (extra entries are ignored).
+    pub fn load_map(&self, map: &HashMap<String, Tensor>) -> Result<()> {
         for (name, var) in &self.vars {
-            let t = map.get(name).ok_or_else(|| {
-                candle_core::Error::Msg(format!("checkpoint {} has no tensor '{name}'", path.display()))
-            })?;
+            let t =
+                map.get(name).ok_or_else(|| candle_core::Error::Msg(format!("checkpoint has no tensor '{name}'")))?;
             if t.dims() != var.dims() {
                 return Err(candle_core::Error::Msg(format!(
                     "checkpoint tensor '{name}' has shape {:?}, the model expects {:?}",

@@ -13,6 +13,9 @@ pub struct TaskInfo {
     pub reference: &'static str,
     /// Training budget the paper used, in environment steps.
     pub paper_steps: usize,
+    /// Column of the paper's hyperparameter table the task's method defaults come from
+    /// (`gymnasium`, `shadow_hand`, `motion_imitation`, `velocity`, `handstand`).
+    pub family: &'static str,
     pub make: fn() -> Result<Box<dyn Task>, TaskError>,
 }
 
@@ -23,6 +26,7 @@ pub fn registry() -> &'static [TaskInfo] {
             summary: "swing a pendulum up and hold it (analytic)",
             reference: "Gymnasium Pendulum-v1",
             paper_steps: 150_000,
+            family: "gymnasium",
             make: || Ok(Box::new(Pendulum::new(PendulumConfig::default()))),
         },
         TaskInfo {
@@ -30,6 +34,7 @@ pub fn registry() -> &'static [TaskInfo] {
             summary: "two-link arm reaches a random target (MuJoCo)",
             reference: "Gymnasium Reacher-v4",
             paper_steps: 400_000,
+            family: "gymnasium",
             make: || Ok(Box::new(Reacher::new(ReacherConfig::default())?)),
         },
         TaskInfo {
@@ -37,6 +42,7 @@ pub fn registry() -> &'static [TaskInfo] {
             summary: "quadruped runs forward (MuJoCo)",
             reference: "Gymnasium Ant-v4",
             paper_steps: 400_000,
+            family: "gymnasium",
             make: || Ok(Box::new(Ant::new(AntConfig::default())?)),
         },
     ]

@@ -23,7 +23,8 @@ fn params_bytes(t: &Trainer) -> Vec<Vec<u32>> {
 fn identical_runs_are_bitwise_equal_and_seeds_differ() {
     for task in ["pendulum", "reacher"] {
         let run = |seed| {
-            let mut t = Trainer::new(task, PpoConfig { n_envs: 2, ..small() }, seed).unwrap();
+            let mut t =
+                Trainer::new(task, PpoConfig { n_envs: 2, ..small() }, methods::Method::vanilla(), seed).unwrap();
             let metrics = t.run(1024, &mut |_| {}).unwrap();
             let losses: Vec<u64> = metrics.iter().map(|m| m.loss.to_bits()).collect();
             (params_bytes(&t), losses)
@@ -37,7 +38,7 @@ fn identical_runs_are_bitwise_equal_and_seeds_differ() {
 #[test]
 fn vanilla_ppo_on_pendulum_clearly_beats_a_random_policy() {
     // SB3 defaults, the paper's 150k-step budget, seed 0 (about 20 s in release).
-    let mut trainer = Trainer::new("pendulum", PpoConfig::default(), 0).unwrap();
+    let mut trainer = Trainer::new("pendulum", PpoConfig::default(), methods::Method::vanilla(), 0).unwrap();
     trainer.run(150_000, &mut |_| {}).unwrap();
     let episodes = 20;
     let trained = eval::evaluate(&trainer.policy, "pendulum", 0, episodes).unwrap();

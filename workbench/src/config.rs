@@ -4,6 +4,7 @@
 use crate::ppo::PpoConfig;
 use crate::seeds;
 use anyhow::{Context, Result, bail};
+use methods::{Family, Method, MethodParams};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -21,6 +22,9 @@ pub struct TrainConfig {
     /// Deterministic evaluation episodes after training.
     pub eval_episodes: usize,
     pub ppo: PpoConfig,
+    /// Hyperparameters of the architectures and regularisers. Unset fields take the paper's
+    /// values for the task's column of its hyperparameter table (`workbench methods`).
+    pub params: MethodParams,
 }
 
 impl Default for TrainConfig {
@@ -32,12 +36,10 @@ impl Default for TrainConfig {
             total_timesteps: 150_000,
             eval_episodes: 10,
             ppo: PpoConfig::default(),
+            params: MethodParams::default(),
         }
     }
 }
-
-/// Methods this build can train.
-pub const METHODS: &[&str] = &["vanilla"];
 
 impl TrainConfig {
     /// Parse TOML text (a config file) over the defaults.
@@ -61,6 +63,7 @@ impl TrainConfig {
         for item in overrides {
             apply_override(&mut table, item)?;
         }
+        fill_params_from_paper(&mut table)?;
         let cfg: Self = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| anyhow::anyhow!("override: {}", e.to_string().trim_end()))?;
@@ -70,9 +73,7 @@ impl TrainConfig {
 
     pub fn validate(&self) -> Result<()> {
         tasks::registry::info(&self.task).map_err(|e| anyhow::anyhow!("task: {e}"))?;
-        if !METHODS.contains(&self.method.as_str()) {
-            bail!("method: unknown method '{}'; known methods: {}", self.method, METHODS.join(", "));
-        }
+        self.resolved_method()?;
         if self.total_timesteps == 0 {
             bail!("total_timesteps must be at least 1");
         }
@@ -82,8 +83,43 @@ impl TrainConfig {
         self.ppo.validate()
     }
 
+    /// The method this configuration trains, and warnings about it (a no-op regulariser, ...).
+    pub fn resolved_method(&self) -> Result<(Method, Vec<String>)> {
+        Method::new(&self.method, self.params.clone()).map_err(|e| anyhow::anyhow!("method: {e}"))
+    }
+
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a TrainConfig always serialises")
+    }
+}
+
+/// The paper's hyperparameters for the task's family, under whatever `params` the user set.
+fn fill_params_from_paper(table: &mut toml::Table) -> Result<()> {
+    let task = table.get("task").and_then(|t| t.as_str()).unwrap_or("pendulum").to_string();
+    let Ok(info) = tasks::registry::info(&task) else {
+        return Ok(()); // validation names the unknown task
+    };
+    let family: Family = toml::Value::String(info.family.to_string()).try_into()?;
+    let toml::Value::Table(mut merged) = toml::Value::try_from(MethodParams::paper(family))? else {
+        unreachable!("MethodParams serialises as a table")
+    };
+    if let Some(user) = table.remove("params") {
+        let toml::Value::Table(user) = user else { bail!("params must be a table, e.g. [params.caps]") };
+        merge(&mut merged, user);
+    }
+    table.insert("params".into(), toml::Value::Table(merged));
+    Ok(())
+}
+
+/// Deep-merge `over` into `base` (tables merge, anything else replaces).
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
     }
 }
 
@@ -123,6 +159,23 @@ mod tests {
         assert!(err.contains("n_step"), "{err}");
         let err = TrainConfig::from_toml("seed = 1\n[ppo]\nbatchsize = 3\n", "x.toml").unwrap_err().to_string();
         assert!(err.contains("batchsize") && err.contains("line 3"), "{err}");
+    }
+
+    #[test]
+    fn method_params_default_to_the_paper_and_user_values_win() {
+        let cfg = TrainConfig::resolve(None, &["method=\"caps\"".into(), "params.caps.sigma=0.3".into()]).unwrap();
+        assert_eq!((cfg.params.caps.sigma, cfg.params.caps.lambda_s), (0.3, 0.5));
+        let err = TrainConfig::resolve(None, &["params.caps.sigmaa=0.3".into()]).unwrap_err().to_string();
+        assert!(err.contains("sigmaa"), "{err}");
+        let err = TrainConfig::resolve(None, &["method=\"lipsnet+capz\"".into()]).unwrap_err().to_string();
+        assert!(err.contains("unknown method 'lipsnet+capz'"), "{err}");
+        let (m, warnings) =
+            TrainConfig::resolve(None, &["method=\"l2c2\"".into(), "params.l2c2.lambda_lower=0.0".into()])
+                .unwrap()
+                .resolved_method()
+                .unwrap();
+        assert_eq!(m.regularizer, methods::Regularizer::L2c2);
+        assert_eq!(warnings.len(), 1, "λ_lower = 0 turns L2C2 off and must warn");
     }
 
     #[test]

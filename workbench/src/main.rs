@@ -92,6 +92,15 @@ enum Command {
         /// Parallel environments.
         #[arg(long, default_value_t = 1)]
         n_envs: usize,
+        /// Instead: time one PPO update of each of the paper's eight methods, relative to Vanilla.
+        #[arg(long)]
+        update_cost: bool,
+    },
+    /// List the architectures, regularisers and presets with their hyperparameters.
+    Methods {
+        /// Which column of the paper's hyperparameter table to show.
+        #[arg(long, default_value = "gymnasium", value_parser = ["gymnasium", "shadow_hand", "motion_imitation", "velocity", "handstand"])]
+        family: String,
     },
     /// List the registered tasks with their observation and action sizes.
     Tasks,
@@ -153,11 +162,18 @@ fn real_main() -> Result<()> {
         }
         Command::Smoothness { csv, low, high, rate } => smoothness_cmd(&csv, &low, &high, rate)?,
         Command::Rollout { task, seed, actions, out } => rollout_cmd(&task, seed, &actions, &out)?,
-        Command::Perf { task, iterations, n_envs } => {
+        Command::Perf { task, iterations, n_envs, update_cost } => {
             let cfg = PpoConfig { n_envs, ..PpoConfig::default() };
-            let report = perf::run(&task, cfg, iterations.max(1))?;
-            println!("{}", serde_json::to_string_pretty(&report)?);
+            if update_cost {
+                let presets: Vec<&str> = methods::method::PRESETS.iter().map(|p| p.0).collect();
+                let costs = perf::update_costs(&task, cfg, &presets, iterations.max(1))?;
+                println!("{}", serde_json::to_string_pretty(&costs)?);
+            } else {
+                let report = perf::run(&task, cfg, iterations.max(1))?;
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            }
         }
+        Command::Methods { family } => methods_cmd(&family)?,
         Command::Tasks => {
             println!("{:<10} {:>4} {:>4} {:>8} {:>6}  reference / summary", "task", "obs", "act", "dt [s]", "steps");
             for info in tasks::registry() {
@@ -188,6 +204,39 @@ fn real_main() -> Result<()> {
             print_summary(&summary, false);
         }
     }
+    Ok(())
+}
+
+fn methods_cmd(family: &str) -> Result<()> {
+    use methods::{Architecture, MethodParams, Regularizer, method::PRESETS};
+    let family: methods::Family = toml::Value::String(family.to_string()).try_into()?;
+    let params = MethodParams::paper(family);
+    let section = |name: &str| -> Result<String> {
+        let table = toml::Value::try_from(&params)?;
+        let part = table.get(name).cloned().unwrap_or(toml::Value::Table(Default::default()));
+        Ok(toml::to_string(&part)?.trim_end().replace('\n', "; "))
+    };
+    println!("Paper hyperparameters, {family:?} column (override with --set params.<part>.<field>=...):\n");
+    println!("architectures:");
+    for a in Architecture::ALL {
+        println!("  {:<14} [params.{}] {}", a.name(), a.name(), section(a.name())?);
+    }
+    println!("regularizers:");
+    for r in Regularizer::ALL {
+        match r {
+            Regularizer::None => println!("  {:<14} (no regulariser)", r.name()),
+            _ => println!("  {:<14} [params.{}] {}", r.name(), r.name(), section(r.name())?),
+        }
+    }
+    println!("presets (the paper's eight; any ARCHITECTURE+REGULARIZER also works, e.g. local_sn+caps):");
+    for (name, a, r) in PRESETS {
+        println!("  {:<14} = {}+{}", name, a.name(), r.name());
+    }
+    println!(
+        "\nnote: the paper prints L2C2 lambda_lower = 0.0 for Gymnasium, which disables L2C2 under every public\n\
+         formula; the preset uses 0.01 (the paper's value elsewhere). --set params.l2c2.lambda_lower=0.0 restores\n\
+         the literal table and warns."
+    );
     Ok(())
 }
 

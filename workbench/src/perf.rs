@@ -28,7 +28,7 @@ pub struct PerfReport {
 }
 
 pub fn run(task: &str, cfg: PpoConfig, iterations: usize) -> Result<PerfReport> {
-    let mut trainer = Trainer::new(task, cfg.clone(), 0)?;
+    let mut trainer = Trainer::new(task, cfg.clone(), methods::Method::vanilla(), 0)?;
     let spec = trainer.env.spec().clone();
     if spec.substeps == 0 {
         bail!("task '{task}' is analytic (no MuJoCo physics to compare with); pick a MuJoCo task");
@@ -95,4 +95,32 @@ fn raw_physics_rate(
         })
     });
     Ok((steps_per_env * n_envs) as f64 / t0.elapsed().as_secs_f64())
+}
+
+/// Seconds per PPO update (n_epochs passes over one rollout) of one method.
+#[derive(Debug, Serialize)]
+pub struct UpdateCost {
+    pub method: String,
+    pub seconds_per_update: f64,
+    /// Relative to the first method measured (vanilla).
+    pub relative: f64,
+}
+
+/// Time `repeats` updates of each preset on the same task, after one warm-up update each.
+pub fn update_costs(task: &str, cfg: PpoConfig, presets: &[&str], repeats: usize) -> Result<Vec<UpdateCost>> {
+    let mut out: Vec<UpdateCost> = Vec::new();
+    for name in presets {
+        let (method, _) = methods::Method::new(name, methods::MethodParams::default()).map_err(anyhow::Error::msg)?;
+        let mut trainer = Trainer::new(task, cfg.clone(), method, 0)?;
+        let ro = trainer.collect_rollout()?;
+        trainer.update(&ro)?;
+        let t0 = Instant::now();
+        for _ in 0..repeats {
+            trainer.update(&ro)?;
+        }
+        let s = t0.elapsed().as_secs_f64() / repeats as f64;
+        let base = out.first().map_or(s, |b| b.seconds_per_update);
+        out.push(UpdateCost { method: name.to_string(), seconds_per_update: s, relative: s / base });
+    }
+    Ok(out)
 }

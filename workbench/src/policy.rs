@@ -4,8 +4,11 @@
 
 use crate::ppo::PpoConfig;
 use candle_core::{Device, Result, Tensor, Var};
-use methods::{ActorMean, Mlp, ParamStore, Rng};
+use methods::{ActorMean, Architecture, MethodParams, Mlp, ParamStore, Rng};
 use std::path::Path;
+
+/// Checkpoint names of non-trainable buffers get this prefix.
+const BUFFER_PREFIX: &str = "buffer.";
 
 pub struct Policy {
     pub actor: ActorMean,
@@ -22,18 +25,18 @@ const HALF_LN_2PI: f64 = 0.918_938_533_204_672_7;
 impl Policy {
     /// Builds the networks, drawing every initial weight from `rng` (critic after actor, as
     /// the parameter order fixes the stream).
-    pub fn new(obs_dim: usize, act_dim: usize, cfg: &PpoConfig, rng: &mut Rng) -> Result<Self> {
+    pub fn new(
+        obs_dim: usize,
+        act_dim: usize,
+        cfg: &PpoConfig,
+        arch: Architecture,
+        method: &MethodParams,
+        rng: &mut Rng,
+    ) -> Result<Self> {
         let mut params = ParamStore::new();
-        let actor = ActorMean::Mlp(Mlp::new(
-            &mut params,
-            "actor",
-            (obs_dim, &cfg.policy_hidden, act_dim),
-            cfg.activation,
-            0.01,
-            rng,
-        )?);
+        let actor = ActorMean::new(&mut params, "actor", (obs_dim, act_dim), arch, method, rng)?;
         let log_std = params.add("log_std", vec![cfg.log_std_init as f32; act_dim], &[act_dim])?;
-        let critic = Mlp::new(&mut params, "critic", (obs_dim, &cfg.value_hidden, 1), cfg.activation, 1.0, rng)?;
+        let critic = Mlp::new(&mut params, "critic", (obs_dim, &cfg.value_hidden, 1), cfg.value_activation, 1.0, rng)?;
         Ok(Self { actor, log_std, critic, params, obs_dim, act_dim })
     }
 
@@ -65,11 +68,19 @@ impl Policy {
         self.log_std.as_tensor().exp()?.to_vec1()
     }
 
+    /// Parameters and the actor's buffers, as safetensors.
     pub fn save(&self, path: &Path) -> Result<()> {
-        self.params.save(path)
+        let mut map = self.params.tensors();
+        for (name, values) in self.actor.buffers() {
+            let n = values.len();
+            map.insert(format!("{BUFFER_PREFIX}{name}"), Tensor::from_vec(values, n, &Device::Cpu)?);
+        }
+        candle_core::safetensors::save(&map, path)
     }
 
     pub fn load(&self, path: &Path) -> Result<()> {
-        self.params.load(path)
+        let map = candle_core::safetensors::load(path, &Device::Cpu)?;
+        self.params.load_map(&map)?;
+        self.actor.set_buffers(&|name| map.get(&format!("{BUFFER_PREFIX}{name}")).and_then(|t| t.to_vec1().ok()))
     }
 }

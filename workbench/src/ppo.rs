@@ -6,10 +6,11 @@ use crate::seeds;
 use anyhow::{Context, Result, bail};
 use candle_core::{Device, Tensor};
 use methods::optim::Adam;
-use methods::{Activation, Rng};
+use methods::{Activation, Method, Regularizer, Rng, caps, l2c2};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use tasks::{VecEnv, VecStep};
 
 /// PPO hyperparameters. Defaults are Stable-Baselines3 2.x `PPO` / `ActorCriticPolicy`
@@ -44,12 +45,11 @@ pub struct PpoConfig {
     pub adam_eps: f64,
     /// Normalise advantages per minibatch (SB3 `normalize_advantage=True`).
     pub normalize_advantage: bool,
-    /// Actor hidden layers (SB3 MlpPolicy `net_arch` pi=[64, 64]).
-    pub policy_hidden: Vec<usize>,
-    /// Critic hidden layers (SB3 MlpPolicy `net_arch` vf=[64, 64]).
+    /// Critic hidden layers (SB3 MlpPolicy `net_arch` vf=[64, 64]). The actor's shape belongs
+    /// to its architecture (`params.mlp`, `params.lipsnet`, ...).
     pub value_hidden: Vec<usize>,
-    /// Hidden activation (SB3 `activation_fn=nn.Tanh`).
-    pub activation: Activation,
+    /// Critic hidden activation (SB3 `activation_fn=nn.Tanh`).
+    pub value_activation: Activation,
     /// Initial log standard deviation (SB3 `log_std_init=0.0`).
     pub log_std_init: f64,
 }
@@ -70,9 +70,8 @@ impl Default for PpoConfig {
             learning_rate: 3e-4,
             adam_eps: 1e-5,
             normalize_advantage: true,
-            policy_hidden: vec![64, 64],
             value_hidden: vec![64, 64],
-            activation: Activation::Tanh,
+            value_activation: Activation::Tanh,
             log_std_init: 0.0,
         }
     }
@@ -111,8 +110,8 @@ impl PpoConfig {
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
             bail!("ppo.learning_rate must be a positive number");
         }
-        if self.policy_hidden.contains(&0) || self.value_hidden.contains(&0) {
-            bail!("hidden layer sizes must be at least 1");
+        if self.value_hidden.contains(&0) {
+            bail!("ppo.value_hidden sizes must be at least 1");
         }
         Ok(())
     }
@@ -127,24 +126,32 @@ pub struct IterationMetrics {
     pub ep_return_mean: f64,
     pub ep_len_mean: f64,
     pub episodes: usize,
+    /// Means over the update's minibatches.
     pub policy_loss: f64,
     pub value_loss: f64,
     pub entropy_loss: f64,
     pub loss: f64,
     pub approx_kl: f64,
     pub clip_fraction: f64,
-    pub explained_variance: f64,
     pub grad_norm: f64,
+    pub explained_variance: f64,
     pub std_mean: f64,
     pub fps: f64,
     /// MuJoCo instability warnings raised during this iteration's rollout.
     pub physics_warnings: u64,
+    /// The method's terms as they enter the loss (weighted: `caps_temporal`, `l2c2_actor`,
+    /// `lipsnet_k_loss`, ...) and its statistics (`lipsnet_k_mean`, `sn_sigma`, ...).
+    #[serde(flatten)]
+    pub method: BTreeMap<String, f64>,
 }
 
 /// One rollout of `n_steps × n_envs` transitions, time-major (`index = t * n_envs + env`).
 #[derive(Default)]
 pub struct Rollout {
     pub obs: Vec<f32>,
+    /// The true successor s_{t+1} of each transition (the final observation when the episode
+    /// ended there; CAPS and L2C2 mask those rows).
+    pub next_obs: Vec<f32>,
     pub actions: Vec<f32>,
     pub log_probs: Vec<f32>,
     pub rewards: Vec<f64>,
@@ -214,6 +221,7 @@ fn scalar(t: &Tensor) -> candle_core::Result<f64> {
 /// Everything one training run needs besides its output directory.
 pub struct Trainer {
     pub cfg: PpoConfig,
+    pub method: Method,
     pub env: VecEnv,
     pub policy: Policy,
     pub optimizer: Adam,
@@ -229,18 +237,19 @@ pub struct Trainer {
 impl Trainer {
     /// Seed everything from `seed`: network init, action noise and minibatch order from one
     /// generator; each training env from its own seed (see [`seeds`]).
-    pub fn new(task: &str, cfg: PpoConfig, seed: u64) -> Result<Self> {
+    pub fn new(task: &str, cfg: PpoConfig, method: Method, seed: u64) -> Result<Self> {
         cfg.validate()?;
         let mut env = VecEnv::new(task, cfg.n_envs, 0)?;
         let (obs_dim, act_dim) = (env.spec().obs_dim(), env.spec().act_dim());
         let mut rng = Rng::seed_from_u64(seed);
-        let policy = Policy::new(obs_dim, act_dim, &cfg, &mut rng)?;
+        let policy = Policy::new(obs_dim, act_dim, &cfg, method.architecture, &method.params, &mut rng)?;
         let optimizer = Adam::new(policy.params.vars(), cfg.learning_rate, cfg.adam_eps)?;
         let env_seeds: Vec<u64> = (0..cfg.n_envs).map(|i| seeds::train_env_seed(seed, i)).collect();
         env.reset(&env_seeds);
         let n = cfg.n_envs;
         Ok(Self {
             cfg,
+            method,
             env,
             policy,
             optimizer,
@@ -256,11 +265,12 @@ impl Trainer {
 
     /// Collect `n_steps` transitions from every env with the current policy (SB3 `collect_rollouts`).
     pub fn collect_rollout(&mut self) -> Result<Rollout> {
-        let (n_envs, act_dim) = (self.cfg.n_envs, self.policy.act_dim);
+        let (n_envs, act_dim, obs_dim) = (self.cfg.n_envs, self.policy.act_dim, self.policy.obs_dim);
         let spec = self.env.spec().clone();
         let total = self.cfg.n_steps * n_envs;
         let mut ro = Rollout {
             obs: Vec::with_capacity(total * self.policy.obs_dim),
+            next_obs: Vec::with_capacity(total * self.policy.obs_dim),
             actions: Vec::with_capacity(total * act_dim),
             log_probs: Vec::with_capacity(total),
             rewards: Vec::with_capacity(total),
@@ -316,6 +326,8 @@ impl Trainer {
                     self.running_len[e] = 0;
                 }
                 ro.dones.push(done);
+                let successor = if done { &step_out.final_obs } else { &self.env.obs };
+                ro.next_obs.extend_from_slice(&successor[e * obs_dim..(e + 1) * obs_dim]);
             }
             ro.rewards.extend_from_slice(&rewards);
             ro.values.extend_from_slice(&values);
@@ -333,6 +345,7 @@ impl Trainer {
     pub fn update(&mut self, ro: &Rollout) -> Result<UpdateStats> {
         let (d, a) = (self.policy.obs_dim, self.policy.act_dim);
         let n = ro.rewards.len();
+        let not_done: Vec<f32> = ro.dones.iter().map(|&done| if done { 0.0 } else { 1.0 }).collect();
         let mut stats = UpdateStats::default();
         let mut indices: Vec<usize> = (0..n).collect();
         for _ in 0..self.cfg.n_epochs {
@@ -358,8 +371,50 @@ impl Trainer {
                 let entropy_loss = self.policy.entropy()?.neg()?;
                 let mut loss =
                     ((&policy_loss + (&entropy_loss * self.cfg.ent_coef)?)? + (&value_loss * self.cfg.vf_coef)?)?;
+
+                // The method's own terms, each already weighted, added to the PPO loss.
+                let mut terms: Vec<(&'static str, Tensor)> = Vec::new();
                 if let Some(aux) = self.policy.actor.aux_loss(&obs)? {
-                    loss = (loss + aux)?;
+                    terms.push((self.policy.actor.aux_loss_name(), aux));
+                }
+                if self.method.regularizer != Regularizer::None {
+                    let next_obs = Tensor::from_vec(gather(&ro.next_obs, d), (b, d), &Device::Cpu)?;
+                    let not_done = Tensor::from_vec(gather(&not_done, 1), b, &Device::Cpu)?;
+                    let actor = &self.policy.actor;
+                    let mean_fn = |x: &Tensor| actor.forward(x, true);
+                    match self.method.regularizer {
+                        Regularizer::Caps => {
+                            let cfg = &self.method.params.caps;
+                            let t = caps::caps_terms(&mean_fn, &obs, &next_obs, &not_done, &mean, cfg, &mut self.rng)?;
+                            terms.push(("caps_temporal", (t.temporal * cfg.lambda_t)?));
+                            terms.push(("caps_spatial", (t.spatial * cfg.lambda_s)?));
+                        }
+                        Regularizer::L2c2 => {
+                            let critic = &self.policy;
+                            let value_fn = |x: &Tensor| critic.value(x);
+                            // The std is detached: with a state-independent std the Hellinger
+                            // term would otherwise reward widening the policy, not smoothing it.
+                            let log_std = self.policy.log_std.as_tensor().detach();
+                            let t = l2c2::l2c2_terms(
+                                &mean_fn,
+                                &value_fn,
+                                &obs,
+                                &next_obs,
+                                &not_done,
+                                &mean,
+                                &values,
+                                &log_std,
+                                &self.method.params.l2c2,
+                                &mut self.rng,
+                            )?;
+                            terms.push(("l2c2_actor", t.actor));
+                            terms.push(("l2c2_critic", t.critic));
+                        }
+                        Regularizer::None => unreachable!(),
+                    }
+                }
+                for (_, t) in &terms {
+                    loss = (loss + t)?;
                 }
 
                 let grad_norm = self.optimizer.step(&loss.backward()?, Some(self.cfg.max_grad_norm))?;
@@ -369,15 +424,16 @@ impl Trainer {
                 let clipped = scalar(
                     &(ratio - 1.0)?.abs()?.gt(self.cfg.clip_range)?.to_dtype(candle_core::DType::F32)?.mean_all()?,
                 )?;
-                stats.add(&[
-                    scalar(&policy_loss)?,
-                    scalar(&value_loss)?,
-                    scalar(&entropy_loss)?,
-                    scalar(&loss)?,
-                    approx_kl,
-                    clipped,
-                    grad_norm,
-                ]);
+                stats.add("policy_loss", scalar(&policy_loss)?);
+                stats.add("value_loss", scalar(&value_loss)?);
+                stats.add("entropy_loss", scalar(&entropy_loss)?);
+                stats.add("loss", scalar(&loss)?);
+                stats.add("approx_kl", approx_kl);
+                stats.add("clip_fraction", clipped);
+                stats.add("grad_norm", grad_norm);
+                for (name, t) in &terms {
+                    stats.add(name, scalar(t)?);
+                }
             }
         }
         Ok(stats)
@@ -391,7 +447,6 @@ impl Trainer {
         let physics_warnings = self.env.instability_warnings() - warnings_before;
         let stats = self.update(&ro)?;
         self.iteration += 1;
-        let means = stats.means();
         let (ep_return_mean, ep_len_mean) = if self.ep_returns.is_empty() {
             (f64::NAN, f64::NAN)
         } else {
@@ -401,27 +456,45 @@ impl Trainer {
                 self.ep_returns.iter().map(|e| e.1 as f64).sum::<f64>() / k,
             )
         };
+        let mut means = stats.means();
+        let mut take = |name: &str| means.remove(name).unwrap_or(f64::NAN);
+        let core = [
+            take("policy_loss"),
+            take("value_loss"),
+            take("entropy_loss"),
+            take("loss"),
+            take("approx_kl"),
+            take("clip_fraction"),
+            take("grad_norm"),
+        ];
+        // Architecture statistics on the rollout's observations (one forward, no update).
+        let obs = self.policy.obs_tensor(&ro.obs)?;
+        for (name, v) in self.policy.actor.stats(&obs)? {
+            means.insert(name.to_string(), v);
+        }
         let m = IterationMetrics {
             iteration: self.iteration,
             timesteps: self.timesteps,
             ep_return_mean,
             ep_len_mean,
             episodes: self.episodes,
-            policy_loss: means[0],
-            value_loss: means[1],
-            entropy_loss: means[2],
-            loss: means[3],
-            approx_kl: means[4],
-            clip_fraction: means[5],
-            grad_norm: means[6],
+            policy_loss: core[0],
+            value_loss: core[1],
+            entropy_loss: core[2],
+            loss: core[3],
+            approx_kl: core[4],
+            clip_fraction: core[5],
+            grad_norm: core[6],
             explained_variance: explained_variance(&ro.values, &ro.returns),
             std_mean: self.policy.std()?.iter().map(|s| *s as f64).sum::<f64>() / self.policy.act_dim as f64,
             fps: ro.rewards.len() as f64 / start.elapsed().as_secs_f64(),
             physics_warnings,
+            method: means,
         };
-        for (name, value) in [("policy_loss", m.policy_loss), ("value_loss", m.value_loss), ("loss", m.loss)] {
+        let named = [("policy_loss", m.policy_loss), ("value_loss", m.value_loss), ("loss", m.loss)];
+        for (name, value) in named.into_iter().chain(m.method.iter().map(|(k, v)| (k.as_str(), *v))) {
             if !value.is_finite() {
-                bail!("iteration {}: the {name} is {value} (training diverged)", m.iteration);
+                bail!("iteration {}: {name} is {value} (training diverged)", m.iteration);
             }
         }
         Ok(m)
@@ -443,26 +516,21 @@ impl Trainer {
     }
 }
 
-/// Running means of the per-minibatch losses and diagnostics.
+/// Running means of the per-minibatch losses and diagnostics, by name.
 #[derive(Default)]
 pub struct UpdateStats {
-    sums: Vec<f64>,
-    count: usize,
+    sums: BTreeMap<String, (f64, usize)>,
 }
 
 impl UpdateStats {
-    fn add(&mut self, values: &[f64]) {
-        if self.sums.is_empty() {
-            self.sums = vec![0.0; values.len()];
-        }
-        for (s, v) in self.sums.iter_mut().zip(values) {
-            *s += v;
-        }
-        self.count += 1;
+    fn add(&mut self, name: &str, value: f64) {
+        let e = self.sums.entry(name.to_string()).or_insert((0.0, 0));
+        e.0 += value;
+        e.1 += 1;
     }
 
-    fn means(&self) -> Vec<f64> {
-        self.sums.iter().map(|s| s / self.count.max(1) as f64).collect()
+    pub fn means(&self) -> BTreeMap<String, f64> {
+        self.sums.iter().map(|(k, (s, n))| (k.clone(), s / (*n).max(1) as f64)).collect()
     }
 }
 

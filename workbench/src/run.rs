@@ -79,7 +79,11 @@ pub fn train(cfg: &TrainConfig, out: &Path, show_progress: bool) -> Result<EvalS
     if out.join(CONFIG).exists() {
         bail!("{} already holds a run; choose another --out (finished results are never overwritten)", out.display());
     }
-    let mut trainer = Trainer::new(&cfg.task, cfg.ppo.clone(), cfg.seed)?;
+    let (method, warnings) = cfg.resolved_method()?;
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    let mut trainer = Trainer::new(&cfg.task, cfg.ppo.clone(), method, cfg.seed)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     write_atomic(&out.join(CONFIG), cfg.to_toml().as_bytes())?;
     let mut csv = MetricsCsv::create(&out.join(METRICS))?;
@@ -133,7 +137,15 @@ pub fn load(dir: &Path) -> Result<LoadedRun> {
     }
     let spec = tasks::make(&config.task)?.spec().clone();
     // The initial weights are overwritten by the checkpoint; the seed only fixes the shapes.
-    let policy = Policy::new(spec.obs_dim(), spec.act_dim(), &config.ppo, &mut Rng::seed_from_u64(0))?;
+    let (method, _) = config.resolved_method()?;
+    let policy = Policy::new(
+        spec.obs_dim(),
+        spec.act_dim(),
+        &config.ppo,
+        method.architecture,
+        &method.params,
+        &mut Rng::seed_from_u64(0),
+    )?;
     policy.load(&model).with_context(|| format!("cannot load {}", model.display()))?;
     Ok(LoadedRun { dir: dir.to_path_buf(), config, policy })
 }

@@ -1,0 +1,266 @@
+//! Methods = an actor-mean architecture × a loss regulariser, with their hyperparameters.
+//!
+//! Any architecture combines with any regulariser (`lipsnet+l2c2`, `local_sn+caps`, ...);
+//! the paper's eight methods are named presets. Hyperparameters default to the paper's table
+//! (seed paper, "Hyperparameters used during training for every method") for the task's
+//! family: its Gymnasium column, or one of its four robotics columns.
+
+use crate::Activation;
+use crate::caps::CapsConfig;
+use crate::l2c2::L2C2Config;
+use crate::lipsnet::LipsNetConfig;
+use crate::liu_lipschitz::LiuLipschitzConfig;
+use crate::local_sn::LocalSnConfig;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Architecture {
+    Mlp,
+    LocalSn,
+    LiuLipschitz,
+    Lipsnet,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Regularizer {
+    None,
+    Caps,
+    L2c2,
+}
+
+impl Architecture {
+    pub const ALL: [Architecture; 4] = [Self::Mlp, Self::LocalSn, Self::LiuLipschitz, Self::Lipsnet];
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Mlp => "mlp",
+            Self::LocalSn => "local_sn",
+            Self::LiuLipschitz => "liu_lipschitz",
+            Self::Lipsnet => "lipsnet",
+        }
+    }
+}
+
+impl Regularizer {
+    pub const ALL: [Regularizer; 3] = [Self::None, Self::Caps, Self::L2c2];
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Caps => "caps",
+            Self::L2c2 => "l2c2",
+        }
+    }
+}
+
+/// The paper's eight methods: (preset name, architecture, regulariser).
+pub const PRESETS: &[(&str, Architecture, Regularizer)] = &[
+    ("vanilla", Architecture::Mlp, Regularizer::None),
+    ("caps", Architecture::Mlp, Regularizer::Caps),
+    ("l2c2", Architecture::Mlp, Regularizer::L2c2),
+    ("local_sn", Architecture::LocalSn, Regularizer::None),
+    ("liu_lipschitz", Architecture::LiuLipschitz, Regularizer::None),
+    ("lipsnet", Architecture::Lipsnet, Regularizer::None),
+    ("lipsnet_caps", Architecture::Lipsnet, Regularizer::Caps),
+    ("lipsnet_l2c2", Architecture::Lipsnet, Regularizer::L2c2),
+];
+
+/// A method name: a preset (`lipsnet_caps`), `architecture+regulariser` (`local_sn+caps`), or
+/// either part alone (`liu_lipschitz` = with no regulariser, `caps` = on the plain MLP).
+pub fn parse(name: &str) -> Result<(Architecture, Regularizer), String> {
+    let name = name.trim();
+    if let Some((_, a, r)) = PRESETS.iter().find(|(n, _, _)| *n == name) {
+        return Ok((*a, *r));
+    }
+    let arch = |s: &str| Architecture::ALL.into_iter().find(|a| a.name() == s);
+    let reg = |s: &str| Regularizer::ALL.into_iter().find(|r| r.name() == s);
+    let unknown = || {
+        let presets: Vec<&str> = PRESETS.iter().map(|p| p.0).collect();
+        let archs: Vec<&str> = Architecture::ALL.iter().map(|a| a.name()).collect();
+        let regs: Vec<&str> = Regularizer::ALL.iter().map(|r| r.name()).collect();
+        format!(
+            "unknown method '{name}'; use a preset ({}) or ARCHITECTURE+REGULARIZER with architecture one of {} and regularizer one of {}",
+            presets.join(", "),
+            archs.join(", "),
+            regs.join(", ")
+        )
+    };
+    match name.split_once('+') {
+        Some((a, r)) => Ok((arch(a.trim()).ok_or_else(unknown)?, reg(r.trim()).ok_or_else(unknown)?)),
+        None => arch(name).map(|a| (a, Regularizer::None)).ok_or_else(unknown),
+    }
+}
+
+/// Which column of the paper's hyperparameter table a task takes its defaults from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Family {
+    Gymnasium,
+    ShadowHand,
+    MotionImitation,
+    Velocity,
+    Handstand,
+}
+
+/// The actor's plain MLP (vanilla, and the base of CAPS and L2C2).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MlpConfig {
+    /// SB3 MlpPolicy `net_arch` pi=[64, 64].
+    pub hidden: Vec<usize>,
+    /// SB3 `activation_fn=nn.Tanh`.
+    pub activation: Activation,
+}
+
+impl Default for MlpConfig {
+    fn default() -> Self {
+        Self { hidden: vec![64, 64], activation: Activation::Tanh }
+    }
+}
+
+/// Hyperparameters of every architecture and regulariser; only the chosen ones are used.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct MethodParams {
+    pub mlp: MlpConfig,
+    pub local_sn: LocalSnConfig,
+    pub liu_lipschitz: LiuLipschitzConfig,
+    pub lipsnet: LipsNetConfig,
+    pub caps: CapsConfig,
+    pub l2c2: L2C2Config,
+}
+
+impl MethodParams {
+    /// The paper's table for `family`.
+    ///
+    /// L2C2 in the Gymnasium column: the paper prints λ_lower = 0.0, which makes ε = 0 and turns
+    /// L2C2 off under every public formula (methods.md §3.5). The preset uses 0.01 instead — the
+    /// paper's own value for every other column and the reference port's — so that "l2c2" is
+    /// L2C2. The literal table is `L2C2Config::paper_gymnasium()`; setting `params.l2c2.lambda_lower
+    /// = 0.0` reproduces it, with a warning.
+    pub fn paper(family: Family) -> Self {
+        let mut p = Self::default();
+        if family == Family::Gymnasium {
+            return p;
+        }
+        p.caps = CapsConfig::robotics();
+        p.l2c2 = L2C2Config::robotics();
+        p.lipsnet.lambda = match family {
+            Family::ShadowHand => 1e-5,
+            Family::Handstand => 1e-4,
+            _ => 1e-3,
+        };
+        p.lipsnet.f_hidden = if family == Family::Handstand { vec![512, 256, 128] } else { vec![512, 256] };
+        p.liu_lipschitz.lambda = match family {
+            Family::ShadowHand => 1e-7,
+            Family::Velocity => 1e-5,
+            _ => 1e-6,
+        };
+        p.liu_lipschitz.initial_lipschitz = if family == Family::Velocity { 1.0 } else { 10.0 };
+        p
+    }
+
+    /// Configuration problems of the parts `arch` and `reg` use (errors), and warnings for a
+    /// configuration that silently does nothing.
+    pub fn check(&self, arch: Architecture, reg: Regularizer) -> Result<Vec<String>, String> {
+        let mut warnings = Vec::new();
+        match reg {
+            Regularizer::None => {}
+            Regularizer::Caps => {
+                self.caps.validate().map_err(|e| format!("params.caps: {e}"))?;
+                warnings.extend(self.caps.is_noop().map(|w| format!("params.caps: {w}")));
+            }
+            Regularizer::L2c2 => {
+                self.l2c2.validate().map_err(|e| format!("params.l2c2: {e}"))?;
+                warnings.extend(self.l2c2.is_noop().map(|w| format!("params.l2c2: {w}")));
+            }
+        }
+        let positive = |name: &str, v: f64| {
+            if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("{name} must be positive")) }
+        };
+        match arch {
+            Architecture::Mlp => {}
+            Architecture::LocalSn => positive("params.local_sn.delta", self.local_sn.delta)?,
+            Architecture::LiuLipschitz => {
+                positive("params.liu_lipschitz.initial_lipschitz", self.liu_lipschitz.initial_lipschitz)?;
+                if self.liu_lipschitz.lambda == 0.0 {
+                    warnings.push("params.liu_lipschitz.lambda = 0: the Lipschitz bound is not pushed down".into());
+                }
+            }
+            Architecture::Lipsnet => {
+                positive("params.lipsnet.eps", self.lipsnet.eps)?;
+                if self.lipsnet.lambda == 0.0 {
+                    warnings.push("params.lipsnet.lambda = 0: K(x) is not regularised".into());
+                }
+            }
+        }
+        Ok(warnings)
+    }
+}
+
+/// A resolved method: what to build and with which hyperparameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Method {
+    pub architecture: Architecture,
+    pub regularizer: Regularizer,
+    pub params: MethodParams,
+}
+
+impl Method {
+    /// Parse `name` (see [`parse`]) and check the hyperparameters it uses; returns the method
+    /// and any warnings (a regulariser configured into a no-op, ...).
+    pub fn new(name: &str, params: MethodParams) -> Result<(Self, Vec<String>), String> {
+        let (architecture, regularizer) = parse(name)?;
+        let warnings = params.check(architecture, regularizer)?;
+        Ok((Self { architecture, regularizer, params }, warnings))
+    }
+
+    /// Vanilla PPO with the Gymnasium defaults.
+    pub fn vanilla() -> Self {
+        Self { architecture: Architecture::Mlp, regularizer: Regularizer::None, params: MethodParams::default() }
+    }
+
+    /// `architecture+regularizer`.
+    pub fn label(&self) -> String {
+        format!("{}+{}", self.architecture.name(), self.regularizer.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_and_combinations_parse_and_typos_are_explained() {
+        assert_eq!(parse("lipsnet_l2c2"), Ok((Architecture::Lipsnet, Regularizer::L2c2)));
+        assert_eq!(parse("local_sn+caps"), Ok((Architecture::LocalSn, Regularizer::Caps)));
+        assert_eq!(parse("lipsnet+l2c2"), parse("lipsnet_l2c2"));
+        assert_eq!(parse("mlp+none"), parse("vanilla"));
+        assert_eq!(parse("liu_lipschitz"), Ok((Architecture::LiuLipschitz, Regularizer::None)));
+        let e = parse("lipsnet+cap").unwrap_err();
+        assert!(e.contains("unknown method 'lipsnet+cap'") && e.contains("l2c2"), "{e}");
+        assert!(parse("vanila").is_err());
+        // every architecture × regulariser is reachable
+        for a in Architecture::ALL {
+            for r in Regularizer::ALL {
+                assert_eq!(parse(&format!("{}+{}", a.name(), r.name())), Ok((a, r)));
+            }
+        }
+    }
+
+    #[test]
+    fn paper_columns_carry_the_table_and_the_l2c2_choice_is_explicit() {
+        let g = MethodParams::paper(Family::Gymnasium);
+        assert_eq!((g.caps.sigma, g.caps.lambda_t, g.caps.lambda_s), (0.1, 0.1, 0.5));
+        assert_eq!((g.lipsnet.lambda, g.lipsnet.f_hidden.clone()), (0.1, vec![64, 64]));
+        assert_eq!(g.l2c2.lambda_lower, 0.01, "Gymnasium preset deliberately departs from the printed 0.0");
+        assert!(g.check(Architecture::Mlp, Regularizer::L2c2).unwrap().is_empty());
+        let literal = MethodParams { l2c2: L2C2Config::paper_gymnasium(), ..g.clone() };
+        assert_eq!(literal.check(Architecture::Mlp, Regularizer::L2c2).unwrap().len(), 1, "the no-op warns");
+        let h = MethodParams::paper(Family::Handstand);
+        assert_eq!((h.lipsnet.lambda, h.lipsnet.f_hidden.clone()), (1e-4, vec![512, 256, 128]));
+        assert_eq!(MethodParams::paper(Family::Velocity).liu_lipschitz.initial_lipschitz, 1.0);
+        assert_eq!(MethodParams::paper(Family::ShadowHand).liu_lipschitz.lambda, 1e-7);
+        assert_eq!(MethodParams::paper(Family::ShadowHand).caps.lambda_t, 0.01);
+    }
+}
