@@ -1,12 +1,14 @@
 //! The workbench library: PPO with smoothing methods on MuJoCo tasks, evaluation of return and
 //! smoothness (Sm), run directories, and the pieces of the `workbench` CLI.
 
+pub mod bench;
 pub mod config;
 pub mod csvio;
 pub mod eval;
 pub mod perf;
 pub mod policy;
 pub mod ppo;
+pub mod report;
 pub mod run;
 pub mod seeds;
 pub mod smoothness;

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
-use workbench::{config::TrainConfig, csvio, eval, perf, ppo::PpoConfig, run, smoothness};
+use workbench::{bench, config::TrainConfig, csvio, eval, perf, ppo::PpoConfig, report, run, smoothness};
 
 #[derive(Parser)]
 #[command(
@@ -102,6 +102,39 @@ enum Command {
         #[arg(long, default_value = "gymnasium", value_parser = ["gymnasium", "shadow_hand", "motion_imitation", "velocity", "handstand"])]
         family: String,
     },
+    /// Train a sweep of methods × tasks × seeds in parallel (crash-safe: rerun to resume), then report.
+    Bench {
+        /// A named sweep: quick (Pendulum, 8 methods, 2 seeds) or paper (every task, paper budgets, 9 seeds).
+        #[arg(long, conflicts_with = "sweep", required_unless_present = "sweep")]
+        preset: Option<String>,
+        /// A sweep file (TOML: methods, tasks, seeds, [budgets], eval_episodes, set).
+        #[arg(long)]
+        sweep: Option<PathBuf>,
+        /// Sweep directory; running again with the same sweep skips finished cells.
+        #[arg(long)]
+        out: PathBuf,
+        /// Cells trained at once (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Tasks left out of the headline figures (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        exclude: Vec<String>,
+    },
+    /// Write the results table (report.md, results.csv, results.json) of a sweep directory.
+    Report {
+        dir: PathBuf,
+        /// Tasks left out of the headline figures (comma-separated), as the paper leaves out Ant and Lunar.
+        #[arg(long, value_delimiter = ',')]
+        exclude: Vec<String>,
+    },
+    /// One sweep cell (used by `bench`): train a config into --out, which appears only when complete.
+    #[command(hide = true)]
+    Cell {
+        #[arg(long)]
+        config: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// List the registered tasks with their observation and action sizes.
     Tasks,
     /// The quick job: train Vanilla PPO on Pendulum (SB3 defaults, 150k steps) and print return and Sm.
@@ -174,6 +207,44 @@ fn real_main() -> Result<()> {
             }
         }
         Command::Methods { family } => methods_cmd(&family)?,
+        Command::Bench { preset, sweep, out, jobs, exclude } => {
+            let sweep = match (preset, sweep) {
+                (Some(p), None) => bench::preset(&p)?,
+                (None, Some(f)) => bench::Sweep::from_file(&f)?,
+                _ => bail!("give exactly one of --preset and --sweep"),
+            };
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            if jobs == 0 {
+                bail!("--jobs must be at least 1");
+            }
+            let cells = sweep.cells().len();
+            eprintln!("sweep: {cells} cells into {} ({jobs} at a time)", out.display());
+            let outcome = bench::run(&sweep, &out, jobs, true)?;
+            eprintln!(
+                "{} cells done now, {} were already done, {} failed",
+                outcome.completed,
+                outcome.skipped,
+                outcome.failed.len()
+            );
+            for (cell, e) in &outcome.failed {
+                eprintln!("  failed: {}: {e}", cell.label());
+            }
+            let rep = report::write(&out, &exclude)?;
+            println!("{}", rep.markdown());
+            if !outcome.failed.is_empty() {
+                bail!("{} cells failed; rerun the same command to retry them", outcome.failed.len());
+            }
+        }
+        Command::Report { dir, exclude } => {
+            let rep = report::write(&dir, &exclude)?;
+            println!("{}", rep.markdown());
+            eprintln!("wrote report.md, results.csv, results.json in {}", dir.display());
+        }
+        Command::Cell { config, out } => {
+            let text = std::fs::read_to_string(&config).with_context(|| format!("cannot read {}", config.display()))?;
+            let cfg = TrainConfig::from_toml(&text, &config.display().to_string())?;
+            bench::train_cell(&cfg, &out)?;
+        }
         Command::Tasks => {
             println!("{:<10} {:>4} {:>4} {:>8} {:>6}  reference / summary", "task", "obs", "act", "dt [s]", "steps");
             for info in tasks::registry() {

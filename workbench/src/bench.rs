@@ -1,0 +1,378 @@
+//! Sweeps: methods × tasks × seeds, each cell one isolated training run.
+//!
+//! A sweep directory holds `sweep.toml` (the resolved sweep) and `cells/<task>/<method>/s<seed>/`
+//! run directories. A cell is trained by a child `workbench cell` process into a private
+//! `*.partial-<pid>` folder that is renamed into place only when training and evaluation
+//! are complete, so a cell directory that exists is a finished result. Running a sweep again
+//! skips finished cells and redoes the rest; runs are deterministic per seed, so an
+//! interrupted and resumed sweep gives exactly the numbers of an uninterrupted one.
+
+use crate::config::TrainConfig;
+use anyhow::{Context, Result, bail};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// A sweep file (TOML). Every cell gets `set` applied as `--set` overrides.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Sweep {
+    pub methods: Vec<String>,
+    pub tasks: Vec<String>,
+    /// Seeds to run, e.g. `[0, 1, 2]`.
+    pub seeds: Vec<u64>,
+    /// Training steps per task; a task without an entry uses the paper's budget.
+    #[serde(default)]
+    pub budgets: BTreeMap<String, usize>,
+    #[serde(default = "default_eval_episodes")]
+    pub eval_episodes: usize,
+    /// Config overrides for every cell (`"ppo.n_steps=1024"`, ...).
+    #[serde(default)]
+    pub set: Vec<String>,
+}
+
+fn default_eval_episodes() -> usize {
+    10
+}
+
+/// The paper's eight methods.
+pub const PAPER_METHODS: [&str; 8] =
+    ["vanilla", "caps", "l2c2", "local_sn", "liu_lipschitz", "lipsnet", "lipsnet_caps", "lipsnet_l2c2"];
+
+/// Named sweeps. `quick`: Pendulum, the eight methods, two seeds, the paper's 150k steps
+/// (about 5 minutes on 2 cores). `paper`: every registered task at the paper's budgets, 9 seeds.
+pub fn preset(name: &str) -> Result<Sweep> {
+    let methods = PAPER_METHODS.iter().map(|m| m.to_string()).collect();
+    match name {
+        "quick" => Ok(Sweep {
+            methods,
+            tasks: vec!["pendulum".into()],
+            seeds: vec![0, 1],
+            budgets: BTreeMap::new(),
+            eval_episodes: 20,
+            set: Vec::new(),
+        }),
+        "paper" => Ok(Sweep {
+            methods,
+            tasks: tasks::registry().iter().map(|t| t.name.to_string()).collect(),
+            seeds: (0..9).collect(),
+            budgets: BTreeMap::new(),
+            // The paper evaluates 1000 episodes per seed for the Gymnasium tasks.
+            eval_episodes: 1000,
+            set: Vec::new(),
+        }),
+        other => bail!("unknown sweep preset '{other}'; presets: quick, paper"),
+    }
+}
+
+/// The 1-based line of the first occurrence of `needle` in `text`, for error messages.
+fn line_of(text: &str, needle: &str) -> Option<usize> {
+    text.lines().position(|l| l.contains(needle)).map(|i| i + 1)
+}
+
+/// One cell of a sweep.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Cell {
+    pub task: String,
+    pub method: String,
+    pub seed: u64,
+}
+
+impl Cell {
+    pub fn dir(&self, sweep_dir: &Path) -> PathBuf {
+        sweep_dir.join("cells").join(&self.task).join(&self.method).join(format!("s{}", self.seed))
+    }
+    pub fn label(&self) -> String {
+        format!("{} {} s{}", self.task, self.method, self.seed)
+    }
+}
+
+impl Sweep {
+    /// Parse and validate a sweep file; errors name the offending line.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("cannot read sweep file {}", path.display()))?;
+        let name = path.display().to_string();
+        let sweep: Sweep =
+            toml::from_str(&text).map_err(|e| anyhow::anyhow!("{name}: {}", e.to_string().trim_end()))?;
+        sweep.validate(&|needle| line_of(&text, needle).map(|l| format!("{name} line {l}")).unwrap_or(name.clone()))?;
+        Ok(sweep)
+    }
+
+    /// Check every cell's configuration before anything runs. `at(value)` locates a value
+    /// for the message.
+    pub fn validate(&self, at: &dyn Fn(&str) -> String) -> Result<()> {
+        for (field, len) in [("methods", self.methods.len()), ("tasks", self.tasks.len()), ("seeds", self.seeds.len())]
+        {
+            if len == 0 {
+                bail!("{}: `{field}` is empty", at(field));
+            }
+        }
+        let mut seen = BTreeSet::new();
+        for (field, list) in [("methods", &self.methods), ("tasks", &self.tasks)] {
+            for v in list {
+                if !seen.insert((field, v.clone())) {
+                    bail!("{}: '{v}' appears twice in `{field}` (duplicate cells)", at(&format!("\"{v}\"")));
+                }
+            }
+        }
+        let mut seeds = BTreeSet::new();
+        for s in &self.seeds {
+            if !seeds.insert(*s) {
+                bail!("{}: seed {s} appears twice (duplicate cells)", at("seeds"));
+            }
+        }
+        for (task, steps) in &self.budgets {
+            if !self.tasks.contains(task) {
+                bail!("{}: budget for '{task}', which is not in `tasks`", at(task));
+            }
+            if *steps == 0 {
+                bail!("{}: the budget of '{task}' is 0; give a positive number of steps", at(task));
+            }
+        }
+        if self.eval_episodes == 0 {
+            bail!("{}: eval_episodes must be at least 1", at("eval_episodes"));
+        }
+        for task in &self.tasks {
+            tasks::registry::info(task).map_err(|e| anyhow::anyhow!("{}: {e}", at(&format!("\"{task}\""))))?;
+        }
+        for method in &self.methods {
+            methods::method::parse(method).map_err(|e| anyhow::anyhow!("{}: {e}", at(&format!("\"{method}\""))))?;
+        }
+        for cell in self.cells() {
+            self.cell_config(&cell).map_err(|e| anyhow::anyhow!("{}: {e:#}", at("set")))?;
+        }
+        Ok(())
+    }
+
+    pub fn cells(&self) -> Vec<Cell> {
+        let mut cells = Vec::new();
+        for task in &self.tasks {
+            for method in &self.methods {
+                for seed in &self.seeds {
+                    cells.push(Cell { task: task.clone(), method: method.clone(), seed: *seed });
+                }
+            }
+        }
+        cells
+    }
+
+    pub fn budget(&self, task: &str) -> usize {
+        self.budgets.get(task).copied().unwrap_or_else(|| tasks::registry::info(task).map_or(1, |i| i.paper_steps))
+    }
+
+    /// The full training configuration of a cell.
+    pub fn cell_config(&self, cell: &Cell) -> Result<TrainConfig> {
+        let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
+        let mut overrides = vec![
+            format!("task={}", quoted(&cell.task)),
+            format!("method={}", quoted(&cell.method)),
+            format!("seed={}", cell.seed),
+            format!("total_timesteps={}", self.budget(&cell.task)),
+            format!("eval_episodes={}", self.eval_episodes),
+        ];
+        overrides.extend(self.set.iter().cloned());
+        TrainConfig::resolve(None, &overrides)
+    }
+}
+
+/// What happened to the cells of one `bench` invocation.
+#[derive(Debug, Default)]
+pub struct BenchOutcome {
+    pub skipped: usize,
+    pub completed: usize,
+    pub failed: Vec<(Cell, String)>,
+}
+
+/// Run every unfinished cell with `jobs` child processes at a time.
+pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Result<BenchOutcome> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let sweep_file = dir.join("sweep.toml");
+    let text = toml::to_string(sweep)?;
+    match std::fs::read_to_string(&sweep_file) {
+        Ok(existing) if existing != text => bail!(
+            "{} holds a different sweep ({}); use another --out, or the same sweep to resume",
+            dir.display(),
+            sweep_file.display()
+        ),
+        Ok(_) => {}
+        Err(_) => crate::run::write_atomic(&sweep_file, text.as_bytes())?,
+    }
+    let cells = sweep.cells();
+    remove_stale_partials(&cells, dir);
+    let (done, todo): (Vec<Cell>, Vec<Cell>) = cells.into_iter().partition(|c| is_complete(&c.dir(dir)));
+    let multi = if show_progress {
+        MultiProgress::new()
+    } else {
+        MultiProgress::with_draw_target(indicatif::ProgressDrawTarget::hidden())
+    };
+    let overall = multi.add(ProgressBar::new((done.len() + todo.len()) as u64));
+    overall.set_style(
+        ProgressStyle::with_template("sweep [{elapsed_precise}] {wide_bar} {pos}/{len} cells {msg}").expect("template"),
+    );
+    overall.set_position(done.len() as u64);
+    let queue = Mutex::new(todo.into_iter());
+    let outcome = Mutex::new(BenchOutcome { skipped: done.len(), ..Default::default() });
+    let exe = std::env::current_exe().context("cannot locate the workbench executable")?;
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.max(1) {
+            scope.spawn(|| {
+                loop {
+                    let Some(cell) = queue.lock().expect("queue").next() else { break };
+                    let line = multi.insert_before(&overall, ProgressBar::new_spinner());
+                    line.set_style(
+                        ProgressStyle::with_template("  {spinner} {prefix:<32} {elapsed:>5} {msg}").expect("template"),
+                    );
+                    line.set_prefix(cell.label());
+                    line.set_message("training");
+                    line.enable_steady_tick(Duration::from_millis(250));
+                    let result = run_cell(&exe, sweep, &cell, dir);
+                    let mut out = outcome.lock().expect("outcome");
+                    match result {
+                        Ok(summary) => {
+                            out.completed += 1;
+                            line.finish_with_message(summary);
+                        }
+                        Err(e) => {
+                            line.finish_with_message(format!("FAILED: {e:#}"));
+                            out.failed.push((cell.clone(), format!("{e:#}")));
+                        }
+                    }
+                    overall.inc(1);
+                }
+            });
+        }
+    });
+    overall.finish();
+    Ok(outcome.into_inner().expect("outcome"))
+}
+
+/// Delete `*.partial-<pid>` folders of cell processes that no longer run (killed sweeps).
+fn remove_stale_partials(cells: &[Cell], dir: &Path) {
+    let parents: BTreeSet<PathBuf> = cells.iter().filter_map(|c| c.dir(dir).parent().map(Path::to_path_buf)).collect();
+    for parent in parents {
+        let Ok(entries) = std::fs::read_dir(&parent) else { continue };
+        for e in entries.filter_map(|e| e.ok()) {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let Some(pid) = name.rsplit_once(".partial-").and_then(|(_, p)| p.parse::<u32>().ok()) else { continue };
+            if !Path::new(&format!("/proc/{pid}")).exists() {
+                let _ = std::fs::remove_dir_all(e.path());
+            }
+        }
+    }
+}
+
+/// A cell directory that exists holds a finished run (it is renamed into place at the end).
+pub fn is_complete(cell_dir: &Path) -> bool {
+    cell_dir.join(crate::run::EVAL).is_file() && cell_dir.join(crate::run::MODEL).is_file()
+}
+
+/// Train one cell in a child process; returns a one-line summary.
+fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path) -> Result<String> {
+    let cfg = sweep.cell_config(cell)?;
+    let final_dir = cell.dir(dir);
+    let parent = final_dir.parent().expect("cell dirs have a parent");
+    std::fs::create_dir_all(parent)?;
+    let config_path = parent.join(format!("s{}.config-{}.toml", cell.seed, std::process::id()));
+    crate::run::write_atomic(&config_path, cfg.to_toml().as_bytes())?;
+    let logs = dir.join("logs");
+    std::fs::create_dir_all(&logs)?;
+    let log = logs.join(format!("{}__{}__s{}.log", cell.task, cell.method, cell.seed));
+    let log_file = std::fs::File::create(&log)?;
+    let started = Instant::now();
+    let status = Command::new(exe)
+        .arg("cell")
+        .arg("--config")
+        .arg(&config_path)
+        .arg("--out")
+        .arg(&final_dir)
+        .stdout(log_file.try_clone()?)
+        .stderr(log_file)
+        .status()
+        .context("cannot start the cell process")?;
+    let _ = std::fs::remove_file(&config_path);
+    if !status.success() {
+        let err = std::fs::read_to_string(&log).unwrap_or_default();
+        let last = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("cell process failed");
+        bail!("{last} (log: {})", log.display());
+    }
+    let summary: crate::EvalSummary =
+        serde_json::from_str(&std::fs::read_to_string(final_dir.join(crate::run::EVAL))?)?;
+    Ok(format!(
+        "return {:.2}  Sm {:.5}  ({:.0} s)",
+        summary.return_mean,
+        summary.sm_mean,
+        started.elapsed().as_secs_f64()
+    ))
+}
+
+/// The child side: train `cfg` into a private folder beside `final_dir`, then rename it into
+/// place. A cell finished meanwhile by another process is left as it is.
+pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
+    if is_complete(final_dir) {
+        return Ok(());
+    }
+    let name = final_dir.file_name().and_then(|n| n.to_str()).context("cell directory name")?;
+    let partial = final_dir.with_file_name(format!("{name}.partial-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&partial);
+    crate::run::train(cfg, &partial, false)?;
+    if final_dir.exists() && !is_complete(final_dir) {
+        std::fs::remove_dir_all(final_dir)?;
+    }
+    match std::fs::rename(&partial, final_dir) {
+        Ok(()) => Ok(()),
+        // Another process completed the same deterministic cell first.
+        Err(_) if is_complete(final_dir) => Ok(std::fs::remove_dir_all(&partial)?),
+        Err(e) => Err(e).with_context(|| format!("cannot move {} into place", partial.display())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sweep_file(text: &str) -> tempfile::NamedTempFile {
+        let f = tempfile::Builder::new().suffix(".toml").tempfile().unwrap();
+        std::fs::write(f.path(), text).unwrap();
+        f
+    }
+
+    fn err(text: &str) -> String {
+        Sweep::from_file(sweep_file(text).path()).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn bad_sweeps_are_rejected_naming_the_line() {
+        let ok = "methods = [\"vanilla\", \"caps\"]\ntasks = [\"pendulum\"]\nseeds = [0, 1]\n";
+        assert_eq!(Sweep::from_file(sweep_file(ok).path()).unwrap().cells().len(), 4);
+        let e = err("methods = [\"vanilla\"]\ntasks = [\"pendulum\"]\nseeds = [0]\nbudget = 3\n");
+        assert!(e.contains("budget") && e.contains("line 4"), "{e}");
+        let e = err("methods = [\"vanilla\",\n  \"vanila\"]\ntasks = [\"pendulum\"]\nseeds = [0]\n");
+        assert!(e.contains("unknown method 'vanila'") && e.contains("line 2"), "{e}");
+        let e = err("methods = [\"vanilla\"]\ntasks = [\"pendulum\", \"cartpole\"]\nseeds = [0]\n");
+        assert!(e.contains("unknown task 'cartpole'") && e.contains("line 2"), "{e}");
+        let e = err("methods = [\"vanilla\"]\ntasks = [\"pendulum\"]\nseeds = [0]\n[budgets]\npendulum = 0\n");
+        assert!(e.contains("budget of 'pendulum' is 0") && e.contains("line 5"), "{e}");
+        let e = err("methods = [\"caps\", \"caps\"]\ntasks = [\"pendulum\"]\nseeds = [0]\n");
+        assert!(e.contains("duplicate") && e.contains("line 1"), "{e}");
+        let e = err("methods = [\"caps\"]\ntasks = [\"pendulum\"]\nseeds = [3, 3]\n");
+        assert!(e.contains("seed 3 appears twice") && e.contains("line 3"), "{e}");
+        let e = err("methods = [\"caps\"]\ntasks = [\"pendulum\"]\nseeds = [3]\nset = [\"ppo.n_stepz=3\"]\n");
+        assert!(e.contains("n_stepz") && e.contains("line 4"), "{e}");
+    }
+
+    #[test]
+    fn presets_cover_the_paper() {
+        let q = preset("quick").unwrap();
+        assert_eq!((q.methods.len(), q.tasks.clone(), q.seeds.len()), (8, vec!["pendulum".to_string()], 2));
+        assert_eq!(q.budget("pendulum"), 150_000);
+        let p = preset("paper").unwrap();
+        assert_eq!(p.seeds.len(), 9);
+        assert!(p.tasks.contains(&"ant".to_string()) && p.budget("ant") == 400_000);
+        assert!(preset("fast").is_err());
+    }
+}

@@ -1,0 +1,325 @@
+//! `workbench report DIR`: the paper's results table from a sweep directory.
+//!
+//! Per task, each method's return and Sm (each seed's evaluation mean, then mean ± sd over
+//! seeds, population sd as numpy's default) with bootstrap 95 % confidence intervals of the
+//! mean; the best value bold. Headline figures as the paper states them: mean % smoothness
+//! improvement over Vanilla and worst-case % return degradation, over the tasks not excluded.
+
+use crate::eval::{EvalSummary, mean_std};
+use crate::run;
+use anyhow::{Context, Result, bail};
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Mean, sd and a bootstrap 95 % interval of the mean, over seeds.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Stat {
+    pub mean: f64,
+    pub sd: f64,
+    pub ci_low: f64,
+    pub ci_high: f64,
+    pub n: usize,
+}
+
+impl Stat {
+    /// `resamples` bootstrap means drawn with a fixed seed, so a report is reproducible.
+    pub fn of(values: &[f64], resamples: usize) -> Self {
+        let (mean, sd) = mean_std(values);
+        let n = values.len();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed);
+        let mut means: Vec<f64> =
+            (0..resamples).map(|_| (0..n).map(|_| values[rng.random_range(0..n)]).sum::<f64>() / n as f64).collect();
+        means.sort_by(f64::total_cmp);
+        let pick = |q: f64| means[((q * (resamples - 1) as f64).round() as usize).min(resamples - 1)];
+        Self { mean, sd, ci_low: pick(0.025), ci_high: pick(0.975), n }
+    }
+}
+
+/// One task × method row.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    pub task: String,
+    pub method: String,
+    pub seeds: Vec<u64>,
+    #[serde(rename = "return")]
+    pub ret: Stat,
+    pub sm: Stat,
+}
+
+/// The paper's headline figures for one method against Vanilla.
+#[derive(Debug, Clone, Serialize)]
+pub struct Headline {
+    pub method: String,
+    /// Mean over the included tasks of (Sm_vanilla − Sm) / Sm_vanilla · 100.
+    pub smoothness_improvement_pct: f64,
+    /// Max over the included tasks of (R_vanilla − R) / |R_vanilla| · 100 (positive = worse).
+    pub worst_return_degradation_pct: f64,
+    pub worst_task: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub rows: Vec<Row>,
+    pub headlines: Vec<Headline>,
+    pub excluded_tasks: Vec<String>,
+    /// Cells found without results (unfinished or failed).
+    pub missing_cells: Vec<String>,
+}
+
+/// A finished cell read back.
+pub struct CellResult {
+    pub task: String,
+    pub method: String,
+    pub seed: u64,
+    pub dir: PathBuf,
+    pub eval: EvalSummary,
+}
+
+/// Every finished cell under `dir/cells/<task>/<method>/s<seed>`.
+pub fn collect(dir: &Path) -> Result<(Vec<CellResult>, Vec<String>)> {
+    let cells = dir.join("cells");
+    if !cells.is_dir() {
+        bail!("{} is not a sweep directory (no cells/); run `workbench bench` first", dir.display());
+    }
+    let mut found = Vec::new();
+    let mut missing = Vec::new();
+    let subdirs = |p: &Path| -> Result<Vec<PathBuf>> {
+        let mut v: Vec<PathBuf> =
+            std::fs::read_dir(p)?.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_dir()).collect();
+        v.sort();
+        Ok(v)
+    };
+    for task_dir in subdirs(&cells)? {
+        for method_dir in subdirs(&task_dir)? {
+            for cell_dir in subdirs(&method_dir)? {
+                let name = cell_dir.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string();
+                let Some(seed) = name.strip_prefix('s').and_then(|s| s.parse::<u64>().ok()) else { continue };
+                let label = format!("{}/{}/{name}", file_name(&task_dir), file_name(&method_dir));
+                let eval_path = cell_dir.join(run::EVAL);
+                if !crate::bench::is_complete(&cell_dir) {
+                    missing.push(label);
+                    continue;
+                }
+                let eval: EvalSummary = serde_json::from_str(&std::fs::read_to_string(&eval_path)?)
+                    .with_context(|| format!("cannot parse {}", eval_path.display()))?;
+                found.push(CellResult {
+                    task: file_name(&task_dir),
+                    method: file_name(&method_dir),
+                    seed,
+                    dir: cell_dir,
+                    eval,
+                });
+            }
+        }
+    }
+    Ok((found, missing))
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string()
+}
+
+/// Build the report from finished cells.
+pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String]) -> Report {
+    let mut groups: BTreeMap<(String, String), Vec<&CellResult>> = BTreeMap::new();
+    for c in cells {
+        groups.entry((c.task.clone(), c.method.clone())).or_default().push(c);
+    }
+    let order = |m: &str| crate::bench::PAPER_METHODS.iter().position(|p| *p == m).unwrap_or(usize::MAX);
+    let mut rows: Vec<Row> = groups
+        .into_iter()
+        .map(|((task, method), cs)| Row {
+            task,
+            method,
+            seeds: cs.iter().map(|c| c.seed).collect(),
+            ret: Stat::of(&cs.iter().map(|c| c.eval.return_mean).collect::<Vec<_>>(), 2000),
+            sm: Stat::of(&cs.iter().map(|c| c.eval.sm_mean).collect::<Vec<_>>(), 2000),
+        })
+        .collect();
+    rows.sort_by(|a, b| {
+        a.task.cmp(&b.task).then(order(&a.method).cmp(&order(&b.method))).then(a.method.cmp(&b.method))
+    });
+
+    let included: Vec<&str> = {
+        let mut t: Vec<&str> =
+            rows.iter().map(|r| r.task.as_str()).filter(|t| !exclude.iter().any(|e| e == t)).collect();
+        t.dedup();
+        t
+    };
+    let find = |task: &str, method: &str| rows.iter().find(|r| r.task == task && r.method == method);
+    let mut methods: Vec<String> = rows.iter().map(|r| r.method.clone()).filter(|m| m != "vanilla").collect();
+    methods.sort_by_key(|m| (order(m), m.clone()));
+    methods.dedup();
+    let headlines = methods
+        .into_iter()
+        .filter_map(|m| {
+            let mut improvements = Vec::new();
+            let mut worst = (f64::NEG_INFINITY, String::new());
+            for task in &included {
+                let (Some(v), Some(r)) = (find(task, "vanilla"), find(task, &m)) else { continue };
+                improvements.push((v.sm.mean - r.sm.mean) / v.sm.mean * 100.0);
+                let degradation = (v.ret.mean - r.ret.mean) / v.ret.mean.abs() * 100.0;
+                if degradation > worst.0 {
+                    worst = (degradation, task.to_string());
+                }
+            }
+            (!improvements.is_empty()).then(|| Headline {
+                method: m,
+                smoothness_improvement_pct: improvements.iter().sum::<f64>() / improvements.len() as f64,
+                worst_return_degradation_pct: worst.0,
+                worst_task: worst.1,
+            })
+        })
+        .collect();
+    Report { rows, headlines, excluded_tasks: exclude.to_vec(), missing_cells: missing }
+}
+
+fn cell(s: &Stat, digits: usize, bold: bool) -> String {
+    let text = format!("{:.d$} ± {:.d$} [{:.d$}, {:.d$}]", s.mean, s.sd, s.ci_low, s.ci_high, d = digits);
+    if bold { format!("**{text}**") } else { text }
+}
+
+/// Digits that show a value's leading significant figures.
+fn digits_for(values: impl Iterator<Item = f64>) -> usize {
+    let max = values.map(f64::abs).filter(|v| v.is_finite()).fold(0.0, f64::max);
+    if max == 0.0 { 3 } else { (3 - max.log10().floor() as i64).clamp(0, 8) as usize }
+}
+
+impl Report {
+    pub fn markdown(&self) -> String {
+        let mut md = String::from(
+            "# Results\n\nMean ± sd over seeds of each seed's evaluation mean, with a bootstrap 95 % interval of the mean. Best per task in bold (highest return, lowest Sm).\n",
+        );
+        let mut tasks: Vec<&str> = self.rows.iter().map(|r| r.task.as_str()).collect();
+        tasks.dedup();
+        for task in tasks {
+            let rows: Vec<&Row> = self.rows.iter().filter(|r| r.task == task).collect();
+            let best_ret = rows.iter().map(|r| r.ret.mean).fold(f64::NEG_INFINITY, f64::max);
+            let best_sm = rows.iter().map(|r| r.sm.mean).fold(f64::INFINITY, f64::min);
+            let (dr, ds) =
+                (digits_for(rows.iter().map(|r| r.ret.mean)), digits_for(rows.iter().map(|r| r.sm.mean)) + 1);
+            let _ = write!(md, "\n## {task}\n\n| method | seeds | return ↑ | Sm ↓ |\n|---|---|---|---|\n");
+            for r in rows {
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {} | {} |",
+                    r.method,
+                    r.seeds.len(),
+                    cell(&r.ret, dr, r.ret.mean == best_ret),
+                    cell(&r.sm, ds, r.sm.mean == best_sm)
+                );
+            }
+        }
+        let _ = write!(
+            md,
+            "\n## Against Vanilla\n\nTasks excluded: {}.\n\n| method | mean Sm improvement | worst-case return degradation |\n|---|---|---|\n",
+            if self.excluded_tasks.is_empty() { "none".to_string() } else { self.excluded_tasks.join(", ") }
+        );
+        for h in &self.headlines {
+            let _ = writeln!(
+                md,
+                "| {} | {:.1} % | {:.1} % ({}) |",
+                h.method, h.smoothness_improvement_pct, h.worst_return_degradation_pct, h.worst_task
+            );
+        }
+        if !self.missing_cells.is_empty() {
+            let _ = write!(md, "\nUnfinished cells (not in the table): {}\n", self.missing_cells.join(", "));
+        }
+        md
+    }
+
+    pub fn csv(&self) -> String {
+        let mut out = String::from(
+            "task,method,seeds,return_mean,return_sd,return_ci_low,return_ci_high,sm_mean,sm_sd,sm_ci_low,sm_ci_high\n",
+        );
+        for r in &self.rows {
+            let _ = writeln!(
+                out,
+                "{},{},{},{},{},{},{},{},{},{},{}",
+                r.task,
+                r.method,
+                r.seeds.len(),
+                r.ret.mean,
+                r.ret.sd,
+                r.ret.ci_low,
+                r.ret.ci_high,
+                r.sm.mean,
+                r.sm.sd,
+                r.sm.ci_low,
+                r.sm.ci_high
+            );
+        }
+        out
+    }
+}
+
+/// Read `dir`, write report.md, results.csv and results.json there, and return the report.
+pub fn write(dir: &Path, exclude: &[String]) -> Result<Report> {
+    let (cells, missing) = collect(dir)?;
+    if cells.is_empty() {
+        bail!("{} has no finished cells yet", dir.display());
+    }
+    let report = build(&cells, missing, exclude);
+    run::write_atomic(&dir.join("report.md"), report.markdown().as_bytes())?;
+    run::write_atomic(&dir.join("results.csv"), report.csv().as_bytes())?;
+    run::write_atomic(&dir.join("results.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bootstrap_interval_brackets_the_mean_and_is_reproducible() {
+        let v = [1.0, 2.0, 3.0, 4.0, 10.0];
+        let s = Stat::of(&v, 2000);
+        assert!((s.mean - 4.0).abs() < 1e-12);
+        assert!(s.ci_low < s.mean && s.mean < s.ci_high && s.ci_low >= 1.0 && s.ci_high <= 10.0);
+        assert_eq!(s, Stat::of(&v, 2000));
+        let one = Stat::of(&[5.0], 100);
+        assert_eq!((one.ci_low, one.ci_high, one.sd), (5.0, 5.0, 0.0));
+    }
+
+    fn result(task: &str, method: &str, seed: u64, ret: f64, sm: f64) -> CellResult {
+        let eval = EvalSummary {
+            task: task.into(),
+            episodes: 1,
+            return_mean: ret,
+            return_std: 0.0,
+            sm_mean: sm,
+            sm_std: 0.0,
+            sm_episodes: 1,
+            median_length: 10,
+            returns: vec![ret],
+            lengths: vec![10],
+        };
+        CellResult { task: task.into(), method: method.into(), seed, dir: PathBuf::new(), eval }
+    }
+
+    #[test]
+    fn headline_figures_follow_the_paper_definitions() {
+        let cells = vec![
+            result("a", "vanilla", 0, -100.0, 1.0),
+            result("a", "caps", 0, -110.0, 0.5),
+            result("b", "vanilla", 0, 50.0, 2.0),
+            result("b", "caps", 0, 49.0, 1.5),
+            result("c", "vanilla", 0, 10.0, 1.0),
+            result("c", "caps", 0, 0.0, 0.0),
+        ];
+        let r = build(&cells, vec![], &["c".to_string()]);
+        let h = &r.headlines[0];
+        assert_eq!(h.method, "caps");
+        // improvements 50 % and 25 % → 37.5 %; degradations 10 % (a) and 2 % (b); c excluded
+        assert!((h.smoothness_improvement_pct - 37.5).abs() < 1e-9);
+        assert!((h.worst_return_degradation_pct - 10.0).abs() < 1e-9 && h.worst_task == "a");
+        let md = r.markdown();
+        assert!(md.contains("Tasks excluded: c."), "{md}");
+        assert!(md.contains("| vanilla | 1 | **-100.0"), "best return bold: {md}");
+        assert!(md.contains("| caps | 1 | -110.0") && md.contains("**0.5000"), "best Sm bold: {md}");
+        assert_eq!(r.csv().lines().count(), 1 + 6);
+    }
+}
