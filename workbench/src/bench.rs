@@ -69,9 +69,16 @@ pub fn preset(name: &str) -> Result<Sweep> {
     }
 }
 
-/// The 1-based line of the first occurrence of `needle` in `text`, for error messages.
+/// The 1-based line of the first occurrence of `needle` in `text`, for error messages;
+/// a needle `key:NAME` finds the line that assigns `NAME = ...`.
 fn line_of(text: &str, needle: &str) -> Option<usize> {
-    text.lines().position(|l| l.contains(needle)).map(|i| i + 1)
+    let found = match needle.strip_prefix("key:") {
+        Some(key) => text
+            .lines()
+            .position(|l| l.trim_start().strip_prefix(key).is_some_and(|rest| rest.trim_start().starts_with('='))),
+        None => text.lines().position(|l| l.contains(needle)),
+    };
+    found.map(|i| i + 1)
 }
 
 /// One cell of a sweep.
@@ -109,7 +116,7 @@ impl Sweep {
         for (field, len) in [("methods", self.methods.len()), ("tasks", self.tasks.len()), ("seeds", self.seeds.len())]
         {
             if len == 0 {
-                bail!("{}: `{field}` is empty", at(field));
+                bail!("{}: `{field}` is empty", at(&format!("key:{field}")));
             }
         }
         let mut seen = BTreeSet::new();
@@ -123,19 +130,20 @@ impl Sweep {
         let mut seeds = BTreeSet::new();
         for s in &self.seeds {
             if !seeds.insert(*s) {
-                bail!("{}: seed {s} appears twice (duplicate cells)", at("seeds"));
+                bail!("{}: seed {s} appears twice (duplicate cells)", at("key:seeds"));
             }
         }
         for (task, steps) in &self.budgets {
+            let here = at(&format!("key:{task}"));
             if !self.tasks.contains(task) {
-                bail!("{}: budget for '{task}', which is not in `tasks`", at(task));
+                bail!("{here}: budget for '{task}', which is not in `tasks`");
             }
             if *steps == 0 {
-                bail!("{}: the budget of '{task}' is 0; give a positive number of steps", at(task));
+                bail!("{here}: the budget of '{task}' is 0; give a positive number of steps");
             }
         }
         if self.eval_episodes == 0 {
-            bail!("{}: eval_episodes must be at least 1", at("eval_episodes"));
+            bail!("{}: eval_episodes must be at least 1", at("key:eval_episodes"));
         }
         for task in &self.tasks {
             tasks::registry::info(task).map_err(|e| anyhow::anyhow!("{}: {e}", at(&format!("\"{task}\""))))?;
@@ -144,7 +152,7 @@ impl Sweep {
             methods::method::parse(method).map_err(|e| anyhow::anyhow!("{}: {e}", at(&format!("\"{method}\""))))?;
         }
         for cell in self.cells() {
-            self.cell_config(&cell).map_err(|e| anyhow::anyhow!("{}: {e:#}", at("set")))?;
+            self.cell_config(&cell).map_err(|e| anyhow::anyhow!("{}: {e:#}", at("key:set")))?;
         }
         Ok(())
     }
