@@ -5,7 +5,7 @@
 //! `terminate_when_unhealthy` is true (an unhealthy step ends the episode but is still paid).
 
 use crate::mujoco_env::{Physics, Sim, shared_model, sum_squares};
-use crate::{BoxSpace, StepResult, Task, TaskError, TaskRng, TaskSpec, TimeLimit, reseed};
+use crate::{BoxSpace, StepResult, Task, TaskError, TaskRng, TaskSpec, TaskState, TimeLimit, reseed};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 
@@ -137,6 +137,17 @@ impl Task for Ant {
 
     fn reward_terms(&self) -> Vec<(&'static str, f64)> {
         vec![("reward_forward", self.terms[0]), ("reward_survive", self.terms[1]), ("reward_ctrl", self.terms[2])]
+    }
+
+    fn save_state(&self) -> TaskState {
+        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.sim.save() }
+    }
+
+    fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
+        self.sim.load(&s.values, "ant")?;
+        self.rng = s.rng.clone();
+        self.limit.elapsed = s.elapsed;
+        Ok(())
     }
 
     fn physics(&self) -> Option<&Physics> {

@@ -120,6 +120,14 @@ pub trait Task: Send {
         None
     }
 
+    /// Everything the task needs to continue exactly where it is (generator, step counter,
+    /// simulation state): a checkpoint of a run mid-episode.
+    fn save_state(&self) -> TaskState;
+
+    /// Restore a [`Task::save_state`] of the same task; the next steps are bitwise those
+    /// the saved task would have taken.
+    fn load_state(&mut self, state: &TaskState) -> Result<(), TaskError>;
+
     /// Count of MuJoCo instability warnings (bad qacc, ...) since the task was made.
     fn instability_warnings(&self) -> u64 {
         0
@@ -138,6 +146,16 @@ pub trait Task: Send {
     }
 }
 
+/// A task's resumable state (see [`Task::save_state`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TaskState {
+    pub rng: TaskRng,
+    /// Steps into the current episode.
+    pub elapsed: usize,
+    /// The dynamic state: Pendulum's (th, thdot), MuJoCo's full integration state.
+    pub values: Vec<f64>,
+}
+
 /// Errors of the task layer.
 #[derive(Debug, thiserror::Error)]
 pub enum TaskError {
@@ -145,6 +163,8 @@ pub enum TaskError {
     UnknownTask { name: String, known: String },
     #[error("MuJoCo could not load the model of task '{task}': {reason}")]
     Model { task: &'static str, reason: String },
+    #[error("saved state does not fit task '{task}': {reason}")]
+    State { task: &'static str, reason: String },
 }
 
 /// Gymnasium's per-episode step counter (its `TimeLimit` wrapper).

@@ -80,6 +80,37 @@ impl Sim {
         }
     }
 
+    /// The full integration state (`mjSTATE_INTEGRATION`: time, qpos, qvel, act, warm start,
+    /// controls, applied forces, ...) followed by the body positions `xpos`. After `mj_step`
+    /// those are the kinematics of the last evaluation inside the step, not of the final qpos,
+    /// and Gymnasium's rewards read them (`get_body_com`), so they are part of the state.
+    pub fn save(&self) -> Vec<f64> {
+        let mut values = self.data.state(MjtState::mjSTATE_INTEGRATION as u32).into_vec();
+        values.extend(self.data.xpos().iter().flatten());
+        values
+    }
+
+    /// Restore [`Sim::save`]: the state, the derived quantities by `mj_forward` (the state set
+    /// again so the forward pass leaves no trace), then the saved `xpos`.
+    pub fn load(&mut self, values: &[f64], task: &'static str) -> Result<(), TaskError> {
+        let spec = MjtState::mjSTATE_INTEGRATION as u32;
+        let n_state = self.model().state_size(spec);
+        let n_xpos = 3 * self.data.xpos().len();
+        if values.len() != n_state + n_xpos {
+            let reason = format!("{} values, the model's state has {}", values.len(), n_state + n_xpos);
+            return Err(TaskError::State { task, reason });
+        }
+        let (state, xpos) = values.split_at(n_state);
+        let err = |e: MjDataError| TaskError::State { task, reason: e.to_string() };
+        self.data.set_state(state, spec).map_err(err)?;
+        self.data.forward();
+        self.data.set_state(state, spec).map_err(err)?;
+        // SAFETY: xpos holds nbody×3 doubles, the length checked above; no other borrow is live.
+        let dst = unsafe { std::slice::from_raw_parts_mut(self.data.ffi_mut().xpos as *mut f64, n_xpos) };
+        dst.copy_from_slice(xpos);
+        Ok(())
+    }
+
     /// World position of a body frame (Gymnasium's `get_body_com`, which reads `xpos`).
     pub fn body_xpos(&self, body: usize) -> [f64; 3] {
         self.data.xpos()[body]

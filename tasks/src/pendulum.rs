@@ -4,7 +4,7 @@
 //! velocity and the position update, which `mj_step` cannot reproduce (tasks.md §1.1).
 //! Arithmetic follows the reference's numpy types: state in f64, the action in f32.
 
-use crate::{BoxSpace, StepResult, Task, TaskRng, TaskSpec, TimeLimit, reseed};
+use crate::{BoxSpace, StepResult, Task, TaskError, TaskRng, TaskSpec, TaskState, TimeLimit, reseed};
 use rand::{Rng, SeedableRng};
 
 /// Constants of Pendulum-v1 (`g` is its constructor default).
@@ -99,6 +99,23 @@ impl Task for Pendulum {
         self.state = [th, thdot];
         self.limit.restart();
         self.observe(obs);
+    }
+
+    fn save_state(&self) -> TaskState {
+        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.state.to_vec() }
+    }
+
+    fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
+        let [th, thdot] = s.values[..] else {
+            return Err(TaskError::State {
+                task: "pendulum",
+                reason: format!("{} values, expected 2", s.values.len()),
+            });
+        };
+        self.state = [th, thdot];
+        self.rng = s.rng.clone();
+        self.limit.elapsed = s.elapsed;
+        Ok(())
     }
 
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> StepResult {

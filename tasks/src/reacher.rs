@@ -5,7 +5,7 @@
 //! the fingertip-target vector in xyz (z is always 0), episodes never terminate.
 
 use crate::mujoco_env::{Physics, Sim, shared_model, sum_squares};
-use crate::{BoxSpace, StepResult, Task, TaskError, TaskRng, TaskSpec, TimeLimit, reseed};
+use crate::{BoxSpace, StepResult, Task, TaskError, TaskRng, TaskSpec, TaskState, TimeLimit, reseed};
 use rand::{Rng, SeedableRng};
 
 #[derive(Debug, Clone)]
@@ -125,6 +125,17 @@ impl Task for Reacher {
 
     fn reward_terms(&self) -> Vec<(&'static str, f64)> {
         vec![("reward_dist", self.terms[0]), ("reward_ctrl", self.terms[1])]
+    }
+
+    fn save_state(&self) -> TaskState {
+        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.sim.save() }
+    }
+
+    fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
+        self.sim.load(&s.values, "reacher")?;
+        self.rng = s.rng.clone();
+        self.limit.elapsed = s.elapsed;
+        Ok(())
     }
 
     fn physics(&self) -> Option<&Physics> {

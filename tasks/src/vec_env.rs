@@ -103,6 +103,25 @@ impl VecEnv {
         }
     }
 
+    /// Every env's state and the current observations (a checkpoint).
+    pub fn save_state(&self) -> (Vec<crate::TaskState>, Vec<f32>) {
+        (self.envs.iter().map(|e| e.save_state()).collect(), self.obs.clone())
+    }
+
+    pub fn load_state(&mut self, states: &[crate::TaskState], obs: &[f32]) -> Result<(), TaskError> {
+        if states.len() != self.envs.len() || obs.len() != self.obs.len() {
+            return Err(TaskError::State {
+                task: self.spec.name,
+                reason: format!("{} env states for {} envs", states.len(), self.envs.len()),
+            });
+        }
+        for (env, s) in self.envs.iter_mut().zip(states) {
+            env.load_state(s)?;
+        }
+        self.obs.copy_from_slice(obs);
+        Ok(())
+    }
+
     /// Total MuJoCo instability warnings over all envs.
     pub fn instability_warnings(&self) -> u64 {
         self.envs.iter().map(|e| e.instability_warnings()).sum()

@@ -25,7 +25,7 @@ fn identical_runs_are_bitwise_equal_and_seeds_differ() {
         let run = |seed| {
             let mut t =
                 Trainer::new(task, PpoConfig { n_envs: 2, ..small() }, methods::Method::vanilla(), seed).unwrap();
-            let metrics = t.run(1024, &mut |_| {}).unwrap();
+            let metrics = t.run(1024, &mut |_, _| Ok(())).unwrap();
             let losses: Vec<u64> = metrics.iter().map(|m| m.loss.to_bits()).collect();
             (params_bytes(&t), losses)
         };
@@ -39,7 +39,7 @@ fn identical_runs_are_bitwise_equal_and_seeds_differ() {
 fn vanilla_ppo_on_pendulum_clearly_beats_a_random_policy() {
     // SB3 defaults, the paper's 150k-step budget, seed 0 (about 20 s in release).
     let mut trainer = Trainer::new("pendulum", PpoConfig::default(), methods::Method::vanilla(), 0).unwrap();
-    trainer.run(150_000, &mut |_| {}).unwrap();
+    trainer.run(150_000, &mut |_, _| Ok(())).unwrap();
     let episodes = 20;
     let trained = eval::evaluate(&trainer.policy, "pendulum", 0, episodes).unwrap();
 
@@ -67,4 +67,33 @@ fn vanilla_ppo_on_pendulum_clearly_beats_a_random_policy() {
         random_mean
     );
     assert!(trained.sm_mean.is_finite() && trained.sm_mean > 0.0);
+}
+
+#[test]
+fn a_run_resumed_from_a_checkpoint_ends_bitwise_like_an_uninterrupted_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (task, method) in [("pendulum", "vanilla"), ("ant", "local_sn+caps"), ("reacher", "lipsnet+l2c2")] {
+        let cfg = PpoConfig { n_envs: 2, n_steps: 64, ..small() };
+        let method = methods::Method::new(method, methods::MethodParams::default()).unwrap().0;
+        let total = 6 * 128;
+        let mut straight = Trainer::new(task, cfg.clone(), method.clone(), 3).unwrap();
+        let all = straight.run(total, &mut |_, _| Ok(())).unwrap();
+
+        let mut first = Trainer::new(task, cfg.clone(), method.clone(), 3).unwrap();
+        first.run(3 * 128, &mut |_, _| Ok(())).unwrap();
+        let dir = tmp.path().join(task);
+        first.save_checkpoint(&dir).unwrap();
+        drop(first);
+        // A fresh process would build the trainer from the config (another seed: everything
+        // that matters must come from the checkpoint).
+        let mut resumed = Trainer::new(task, cfg, method, 999).unwrap();
+        resumed.load_checkpoint(&dir).unwrap();
+        let rest = resumed.run(total, &mut |_, _| Ok(())).unwrap();
+
+        assert_eq!(params_bytes(&straight), params_bytes(&resumed), "{task}: parameters differ after resume");
+        let losses = |m: &[workbench::ppo::IterationMetrics]| {
+            m.iter().map(|m| (m.loss.to_bits(), m.ep_return_mean.to_bits())).collect::<Vec<_>>()
+        };
+        assert_eq!(losses(&all[3..]), losses(&rest), "{task}: iterations after the checkpoint differ");
+    }
 }

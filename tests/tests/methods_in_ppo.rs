@@ -21,7 +21,7 @@ fn all_twelve_combinations_train_without_nan_and_reload_identically() {
             let label = format!("{}+{}", a.name(), r.name());
             let m = method(a, r);
             let mut t = Trainer::new("pendulum", small(), m.clone(), 1).unwrap();
-            let metrics = t.run(3 * 256, &mut |_| {}).unwrap();
+            let metrics = t.run(3 * 256, &mut |_, _| Ok(())).unwrap();
             for it in &metrics {
                 assert!(it.loss.is_finite() && it.policy_loss.is_finite(), "{label}: non-finite loss");
                 assert!(it.method.values().all(|v| v.is_finite()), "{label}: {:?}", it.method);

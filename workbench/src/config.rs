@@ -21,6 +21,8 @@ pub struct TrainConfig {
     pub total_timesteps: usize,
     /// Deterministic evaluation episodes after training.
     pub eval_episodes: usize,
+    /// Write a resumable checkpoint every this many PPO iterations (0 = never).
+    pub checkpoint_every: usize,
     pub ppo: PpoConfig,
     /// Hyperparameters of the architectures and regularisers. Unset fields take the paper's
     /// values for the task's column of its hyperparameter table (`workbench methods`).
@@ -35,6 +37,7 @@ impl Default for TrainConfig {
             seed: 0,
             total_timesteps: 150_000,
             eval_episodes: 10,
+            checkpoint_every: 10,
             ppo: PpoConfig::default(),
             params: MethodParams::default(),
         }

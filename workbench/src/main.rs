@@ -32,8 +32,11 @@ enum Command {
         #[arg(long)]
         steps: Option<usize>,
         /// Output run directory (must not hold a run yet).
-        #[arg(long)]
-        out: PathBuf,
+        #[arg(long, required_unless_present = "resume")]
+        out: Option<PathBuf>,
+        /// Continue the killed run in this directory from its last checkpoint.
+        #[arg(long, conflicts_with_all = ["task", "method", "seed", "steps", "out", "config", "set", "episodes"])]
+        resume: Option<PathBuf>,
         /// TOML file with any TrainConfig fields (see the config.toml of a run for the full set).
         #[arg(long)]
         config: Option<PathBuf>,
@@ -161,7 +164,12 @@ fn real_main() -> Result<()> {
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
     }
     match Cli::parse().command {
-        Command::Train { task, method, seed, steps, out, config, set, episodes } => {
+        Command::Train { resume: Some(dir), .. } => {
+            let summary = run::resume(&dir, true)?;
+            print_summary(&summary, false);
+        }
+        Command::Train { task, method, seed, steps, out, config, set, episodes, resume: None } => {
+            let out = out.context("--out is required")?;
             let mut overrides = Vec::new();
             let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
             if let Some(t) = task {

@@ -228,11 +228,37 @@ pub struct Trainer {
     pub rng: Rng,
     pub timesteps: usize,
     pub iteration: usize,
-    ep_returns: std::collections::VecDeque<(f64, usize)>,
-    episodes: usize,
-    running_return: Vec<f64>,
-    running_len: Vec<usize>,
+    episodes: EpisodeLog,
 }
+
+/// Training-episode bookkeeping: finished episodes (the last 100 kept, as SB3) and the
+/// running return and length of each env's current one.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct EpisodeLog {
+    pub recent: std::collections::VecDeque<(f64, usize)>,
+    pub finished: usize,
+    pub running_return: Vec<f64>,
+    pub running_len: Vec<usize>,
+}
+
+/// What a checkpoint holds besides the policy weights (state.json).
+#[derive(Serialize, Deserialize)]
+struct CheckpointState {
+    timesteps: usize,
+    iteration: usize,
+    episodes: EpisodeLog,
+    rng: Rng,
+    adam_steps: u64,
+    /// Adam moments as f32 bit patterns, so the round trip is exact.
+    adam_m: Vec<Vec<u32>>,
+    adam_v: Vec<Vec<u32>>,
+    env_states: Vec<tasks::TaskState>,
+    env_obs: Vec<f32>,
+}
+
+/// Files of a checkpoint directory.
+pub const CHECKPOINT_POLICY: &str = "policy.safetensors";
+pub const CHECKPOINT_STATE: &str = "state.json";
 
 impl Trainer {
     /// Seed everything from `seed`: network init, action noise and minibatch order from one
@@ -256,10 +282,7 @@ impl Trainer {
             rng,
             timesteps: 0,
             iteration: 0,
-            ep_returns: Default::default(),
-            episodes: 0,
-            running_return: vec![0.0; n],
-            running_len: vec![0; n],
+            episodes: EpisodeLog { running_return: vec![0.0; n], running_len: vec![0; n], ..Default::default() },
         })
     }
 
@@ -314,16 +337,17 @@ impl Trainer {
             }
             for e in 0..n_envs {
                 let done = step_out.terminated[e] || step_out.truncated[e];
-                self.running_return[e] += step_out.rewards[e];
-                self.running_len[e] += 1;
+                let log = &mut self.episodes;
+                log.running_return[e] += step_out.rewards[e];
+                log.running_len[e] += 1;
                 if done {
-                    self.ep_returns.push_back((self.running_return[e], self.running_len[e]));
-                    if self.ep_returns.len() > 100 {
-                        self.ep_returns.pop_front();
+                    log.recent.push_back((log.running_return[e], log.running_len[e]));
+                    if log.recent.len() > 100 {
+                        log.recent.pop_front();
                     }
-                    self.episodes += 1;
-                    self.running_return[e] = 0.0;
-                    self.running_len[e] = 0;
+                    log.finished += 1;
+                    log.running_return[e] = 0.0;
+                    log.running_len[e] = 0;
                 }
                 ro.dones.push(done);
                 let successor = if done { &step_out.final_obs } else { &self.env.obs };
@@ -447,14 +471,12 @@ impl Trainer {
         let physics_warnings = self.env.instability_warnings() - warnings_before;
         let stats = self.update(&ro)?;
         self.iteration += 1;
-        let (ep_return_mean, ep_len_mean) = if self.ep_returns.is_empty() {
+        let recent = &self.episodes.recent;
+        let (ep_return_mean, ep_len_mean) = if recent.is_empty() {
             (f64::NAN, f64::NAN)
         } else {
-            let k = self.ep_returns.len() as f64;
-            (
-                self.ep_returns.iter().map(|e| e.0).sum::<f64>() / k,
-                self.ep_returns.iter().map(|e| e.1 as f64).sum::<f64>() / k,
-            )
+            let k = recent.len() as f64;
+            (recent.iter().map(|e| e.0).sum::<f64>() / k, recent.iter().map(|e| e.1 as f64).sum::<f64>() / k)
         };
         let mut means = stats.means();
         let mut take = |name: &str| means.remove(name).unwrap_or(f64::NAN);
@@ -477,7 +499,7 @@ impl Trainer {
             timesteps: self.timesteps,
             ep_return_mean,
             ep_len_mean,
-            episodes: self.episodes,
+            episodes: self.episodes.finished,
             policy_loss: core[0],
             value_loss: core[1],
             entropy_loss: core[2],
@@ -497,19 +519,66 @@ impl Trainer {
                 bail!("iteration {}: {name} is {value} (training diverged)", m.iteration);
             }
         }
+        if physics_warnings > 0 {
+            bail!(
+                "iteration {}: MuJoCo reported {physics_warnings} instability warnings (bad qpos/qvel/qacc) during the rollout: the physics diverged",
+                m.iteration
+            );
+        }
         Ok(m)
+    }
+
+    /// Write everything needed to continue bitwise into `dir` (created; must not exist).
+    pub fn save_checkpoint(&self, dir: &std::path::Path) -> Result<()> {
+        std::fs::create_dir_all(dir)?;
+        self.policy.save(&dir.join(CHECKPOINT_POLICY))?;
+        let (m, v) = self.optimizer.moments();
+        let bits = |x: &[Vec<f32>]| x.iter().map(|v| v.iter().map(|f| f.to_bits()).collect()).collect();
+        let (env_states, env_obs) = self.env.save_state();
+        let state = CheckpointState {
+            timesteps: self.timesteps,
+            iteration: self.iteration,
+            episodes: self.episodes.clone(),
+            rng: self.rng.clone(),
+            adam_steps: self.optimizer.steps,
+            adam_m: bits(m),
+            adam_v: bits(v),
+            env_states,
+            env_obs,
+        };
+        std::fs::write(dir.join(CHECKPOINT_STATE), serde_json::to_string(&state)?)?;
+        Ok(())
+    }
+
+    /// Continue from [`Trainer::save_checkpoint`] (a trainer built with the same configuration).
+    pub fn load_checkpoint(&mut self, dir: &std::path::Path) -> Result<()> {
+        let path = dir.join(CHECKPOINT_STATE);
+        let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+        let state: CheckpointState =
+            serde_json::from_str(&text).with_context(|| format!("corrupt {}", path.display()))?;
+        self.policy.load(&dir.join(CHECKPOINT_POLICY))?;
+        let floats = |x: Vec<Vec<u32>>| x.into_iter().map(|v| v.into_iter().map(f32::from_bits).collect()).collect();
+        self.optimizer
+            .set_moments(floats(state.adam_m), floats(state.adam_v), state.adam_steps)
+            .map_err(anyhow::Error::msg)?;
+        self.env.load_state(&state.env_states, &state.env_obs)?;
+        self.rng = state.rng;
+        self.timesteps = state.timesteps;
+        self.iteration = state.iteration;
+        self.episodes = state.episodes;
+        Ok(())
     }
 
     /// Train until at least `total_timesteps` environment steps (whole rollouts, as SB3).
     pub fn run(
         &mut self,
         total_timesteps: usize,
-        observer: &mut dyn FnMut(&IterationMetrics),
+        observer: &mut dyn FnMut(&Self, &IterationMetrics) -> Result<()>,
     ) -> Result<Vec<IterationMetrics>> {
         let mut all = Vec::new();
         while self.timesteps < total_timesteps {
-            let m = self.iterate().with_context(|| format!("training iteration {}", self.iteration + 1))?;
-            observer(&m);
+            let m = self.iterate()?;
+            observer(self, &m)?;
             all.push(m);
         }
         Ok(all)

@@ -19,6 +19,7 @@ pub const CONFIG: &str = "config.toml";
 pub const METRICS: &str = "metrics.csv";
 pub const MODEL: &str = "model.safetensors";
 pub const EVAL: &str = "eval.json";
+pub const CHECKPOINT: &str = "checkpoint";
 
 /// Write `contents` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
@@ -38,6 +39,18 @@ impl MetricsCsv {
     fn create(path: &Path) -> Result<Self> {
         let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         Ok(Self { file, wrote_header: false })
+    }
+
+    /// Reopen keeping the header and the first `rows` rows (those up to a checkpoint).
+    fn reopen(path: &Path, rows: usize) -> Result<Self> {
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        let kept: Vec<&str> = text.lines().take(if text.is_empty() { 0 } else { 1 + rows }).collect();
+        let mut csv = Self::create(path)?;
+        for line in &kept {
+            writeln!(csv.file, "{line}")?;
+        }
+        csv.wrote_header = !kept.is_empty();
+        Ok(csv)
     }
 
     fn append(&mut self, m: &IterationMetrics) -> Result<()> {
@@ -77,36 +90,106 @@ pub fn progress_bar(total: u64, label: &str) -> ProgressBar {
 pub fn train(cfg: &TrainConfig, out: &Path, show_progress: bool) -> Result<EvalSummary> {
     cfg.validate()?;
     if out.join(CONFIG).exists() {
-        bail!("{} already holds a run; choose another --out (finished results are never overwritten)", out.display());
+        bail!(
+            "{} already holds a run; choose another --out, or continue it with `train --resume` (finished results are never overwritten)",
+            out.display()
+        );
     }
+    let trainer = new_trainer(cfg)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    write_atomic(&out.join(CONFIG), cfg.to_toml().as_bytes())?;
+    let csv = MetricsCsv::create(&out.join(METRICS))?;
+    train_from(cfg, out, trainer, csv, show_progress)
+}
+
+/// Continue a killed `train` run in `dir` from its last checkpoint (or from the start if it
+/// had none); the result is bitwise the one an uninterrupted run gives.
+pub fn resume(dir: &Path, show_progress: bool) -> Result<EvalSummary> {
+    let cfg_path = dir.join(CONFIG);
+    let text = std::fs::read_to_string(&cfg_path)
+        .with_context(|| format!("{} is not a run directory (no {CONFIG})", dir.display()))?;
+    let cfg = TrainConfig::from_toml(&text, &cfg_path.display().to_string())?;
+    cfg.validate()?;
+    if dir.join(MODEL).exists() && dir.join(EVAL).exists() {
+        bail!("the run in {} has finished; nothing to resume", dir.display());
+    }
+    let mut trainer = new_trainer(&cfg)?;
+    let checkpoint = [CHECKPOINT, "checkpoint.old"]
+        .iter()
+        .map(|c| dir.join(c))
+        .find(|c| c.join(crate::ppo::CHECKPOINT_STATE).exists());
+    if let Some(c) = &checkpoint {
+        trainer.load_checkpoint(c)?;
+        eprintln!("resuming {} from iteration {} ({} steps)", dir.display(), trainer.iteration, trainer.timesteps);
+    } else {
+        eprintln!("no checkpoint in {}; training from the start", dir.display());
+    }
+    let csv = MetricsCsv::reopen(&dir.join(METRICS), trainer.iteration)?;
+    train_from(&cfg, dir, trainer, csv, show_progress)
+}
+
+fn new_trainer(cfg: &TrainConfig) -> Result<Trainer> {
     let (method, warnings) = cfg.resolved_method()?;
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    let mut trainer = Trainer::new(&cfg.task, cfg.ppo.clone(), method, cfg.seed)?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    write_atomic(&out.join(CONFIG), cfg.to_toml().as_bytes())?;
-    let mut csv = MetricsCsv::create(&out.join(METRICS))?;
+    Trainer::new(&cfg.task, cfg.ppo.clone(), method, cfg.seed)
+}
+
+/// Swap a fresh checkpoint into `out/checkpoint`, keeping the previous one until it is written.
+fn write_checkpoint(trainer: &Trainer, out: &Path) -> Result<()> {
+    let (new, cur, old) = (out.join("checkpoint.new"), out.join(CHECKPOINT), out.join("checkpoint.old"));
+    let _ = std::fs::remove_dir_all(&new);
+    trainer.save_checkpoint(&new)?;
+    let _ = std::fs::remove_dir_all(&old);
+    if cur.exists() {
+        std::fs::rename(&cur, &old)?;
+    }
+    std::fs::rename(&new, &cur)?;
+    let _ = std::fs::remove_dir_all(&old);
+    Ok(())
+}
+
+fn train_from(
+    cfg: &TrainConfig,
+    out: &Path,
+    mut trainer: Trainer,
+    mut csv: MetricsCsv,
+    show_progress: bool,
+) -> Result<EvalSummary> {
     let bar = if show_progress {
         progress_bar(cfg.total_timesteps as u64, &format!("{} {} s{}", cfg.task, cfg.method, cfg.seed))
     } else {
         ProgressBar::hidden()
     };
-    let mut csv_error = None;
-    trainer.run(cfg.total_timesteps, &mut |m| {
-        if let Err(e) = csv.append(m) {
-            csv_error.get_or_insert(e);
+    bar.set_position(trainer.timesteps.min(cfg.total_timesteps) as u64);
+    let result = trainer.run(cfg.total_timesteps, &mut |t, m| {
+        csv.append(m)?;
+        if cfg.checkpoint_every > 0 && m.iteration % cfg.checkpoint_every == 0 && t.timesteps < cfg.total_timesteps {
+            write_checkpoint(t, out)?;
         }
         bar.set_position(m.timesteps.min(cfg.total_timesteps) as u64);
         bar.set_message(format!("return {:.1}", m.ep_return_mean));
-    })?;
-    if let Some(e) = csv_error {
-        return Err(e);
-    }
+        Ok(())
+    });
     bar.finish_and_clear();
+    if let Err(e) = result {
+        let kept = out.join(CHECKPOINT);
+        let hint = if kept.exists() {
+            format!(
+                "the last good checkpoint is kept in {}; `workbench train --resume {}` continues from it",
+                kept.display(),
+                out.display()
+            )
+        } else {
+            "no checkpoint was written yet".to_string()
+        };
+        return Err(anyhow::anyhow!("{e:#}; {hint}"));
+    }
     save_model(&trainer.policy, &out.join(MODEL))?;
     let summary = eval::evaluate(&trainer.policy, &cfg.task, cfg.seed, cfg.eval_episodes)?;
     write_atomic(&out.join(EVAL), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    let _ = std::fs::remove_dir_all(out.join(CHECKPOINT));
     Ok(summary)
 }
 
