@@ -106,7 +106,7 @@ impl Sim {
         self.data.forward();
         self.data.set_state(state, spec).map_err(err)?;
         // SAFETY: xpos holds nbody×3 doubles, the length checked above; no other borrow is live.
-        let dst = unsafe { std::slice::from_raw_parts_mut(self.data.ffi_mut().xpos as *mut f64, n_xpos) };
+        let dst = unsafe { std::slice::from_raw_parts_mut(self.data.ffi_mut().xpos, n_xpos) };
         dst.copy_from_slice(xpos);
         Ok(())
     }
