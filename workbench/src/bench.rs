@@ -199,17 +199,7 @@ pub struct BenchOutcome {
 /// Run every unfinished cell with `jobs` child processes at a time.
 pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Result<BenchOutcome> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let sweep_file = dir.join("sweep.toml");
-    let text = toml::to_string(sweep)?;
-    match std::fs::read_to_string(&sweep_file) {
-        Ok(existing) if existing != text => bail!(
-            "{} holds a different sweep ({}); use another --out, or the same sweep to resume",
-            dir.display(),
-            sweep_file.display()
-        ),
-        Ok(_) => {}
-        Err(_) => crate::run::write_atomic(&sweep_file, text.as_bytes())?,
-    }
+    record_sweep(sweep, dir)?;
     let cells = sweep.cells();
     remove_stale_partials(&cells, dir);
     let (done, todo): (Vec<Cell>, Vec<Cell>) = cells.into_iter().partition(|c| is_complete(&c.dir(dir)));
@@ -336,6 +326,101 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
         // Another process completed the same deterministic cell first.
         Err(_) if is_complete(final_dir) => Ok(std::fs::remove_dir_all(&partial)?),
         Err(e) => Err(e).with_context(|| format!("cannot move {} into place", partial.display())),
+    }
+}
+
+/// How to submit a sweep to Slurm.
+#[derive(Debug, Clone, Default)]
+pub struct SlurmOptions {
+    /// Block until the job array finishes (`sbatch --wait`).
+    pub wait: bool,
+    /// Extra `sbatch` arguments (`--partition=gpu`, `--time=04:00:00`, ...).
+    pub sbatch_args: Vec<String>,
+}
+
+/// What a Slurm submission did.
+#[derive(Debug)]
+pub struct SlurmSubmission {
+    pub job_id: Option<String>,
+    pub cells: usize,
+    pub script: PathBuf,
+}
+
+/// Write a job array with one task per unfinished cell and submit it with `sbatch`. Each
+/// array task runs `workbench cell` into the shared sweep directory, exactly as a local
+/// worker does, so `workbench report` aggregates either. The sweep directory and this
+/// executable must be visible on the compute nodes (a shared filesystem).
+pub fn submit_slurm(sweep: &Sweep, dir: &Path, opts: &SlurmOptions) -> Result<SlurmSubmission> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let dir = dir.canonicalize()?;
+    record_sweep(sweep, &dir)?;
+    let cells: Vec<Cell> = sweep.cells().into_iter().filter(|c| !is_complete(&c.dir(&dir))).collect();
+    let slurm = dir.join("slurm");
+    std::fs::create_dir_all(slurm.join("cells"))?;
+    std::fs::create_dir_all(dir.join("logs"))?;
+    let script = slurm.join("array.sbatch");
+    if cells.is_empty() {
+        return Ok(SlurmSubmission { job_id: None, cells: 0, script });
+    }
+    let mut table = String::new();
+    for (i, cell) in cells.iter().enumerate() {
+        let cfg_path = slurm.join("cells").join(format!("{i}.toml"));
+        crate::run::write_atomic(&cfg_path, sweep.cell_config(cell)?.to_toml().as_bytes())?;
+        table.push_str(&format!("{}\t{}\t{}\n", i, cfg_path.display(), cell.dir(&dir).display()));
+    }
+    crate::run::write_atomic(&slurm.join("cells.tsv"), table.as_bytes())?;
+    let exe = std::env::current_exe().context("cannot locate the workbench executable")?;
+    let text = format!(
+        r#"#!/bin/bash
+# A workbench sweep: one array task per unfinished cell (written by `workbench bench --backend slurm`).
+#SBATCH --job-name=workbench-sweep
+#SBATCH --array=0-{last}
+#SBATCH --ntasks=1
+#SBATCH --cpus-per-task=1
+#SBATCH --output={logs}/slurm-%A_%a.log
+set -euo pipefail
+line=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" {table})
+IFS=$'	' read -r index config out <<< "$line"
+exec {exe} cell --config "$config" --out "$out"
+"#,
+        last = cells.len() - 1,
+        logs = dir.join("logs").display(),
+        table = slurm.join("cells.tsv").display(),
+        exe = exe.display(),
+    );
+    crate::run::write_atomic(&script, text.as_bytes())?;
+    let mut cmd = Command::new("sbatch");
+    cmd.arg("--parsable");
+    if opts.wait {
+        cmd.arg("--wait");
+    }
+    cmd.args(&opts.sbatch_args).arg(&script);
+    let out = cmd.output().context("cannot run sbatch: is Slurm installed and on PATH?")?;
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let job_id = stdout.lines().next().map(|l| l.split(';').next().unwrap_or(l).trim().to_string()).filter(|s| !s.is_empty());
+    if !out.status.success() {
+        bail!(
+            "sbatch failed ({}){}: {}",
+            out.status,
+            job_id.as_ref().map(|j| format!(" for job {j}")).unwrap_or_default(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    Ok(SlurmSubmission { job_id, cells: cells.len(), script })
+}
+
+/// Record the sweep in `dir/sweep.toml`, refusing a directory that holds another sweep.
+fn record_sweep(sweep: &Sweep, dir: &Path) -> Result<()> {
+    let sweep_file = dir.join("sweep.toml");
+    let text = toml::to_string(sweep)?;
+    match std::fs::read_to_string(&sweep_file) {
+        Ok(existing) if existing != text => bail!(
+            "{} holds a different sweep ({}); use another --out, or the same sweep to resume",
+            dir.display(),
+            sweep_file.display()
+        ),
+        Ok(_) => Ok(()),
+        Err(_) => crate::run::write_atomic(&sweep_file, text.as_bytes()),
     }
 }
 

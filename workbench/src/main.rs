@@ -122,6 +122,15 @@ enum Command {
         /// Tasks left out of the headline figures (comma-separated).
         #[arg(long, value_delimiter = ',')]
         exclude: Vec<String>,
+        /// Where cells run: local child processes, or a Slurm job array (one task per cell).
+        #[arg(long, default_value = "local", value_parser = ["local", "slurm"])]
+        backend: String,
+        /// With --backend slurm: wait for the array to finish, then write the report.
+        #[arg(long)]
+        wait: bool,
+        /// With --backend slurm: an extra sbatch argument (repeatable), e.g. --sbatch-arg=--partition=cpu.
+        #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
+        sbatch_args: Vec<String>,
     },
     /// Write the results table (report.md, results.csv, results.json) of a sweep directory.
     Report {
@@ -140,13 +149,6 @@ enum Command {
     },
     /// List the registered tasks with their observation and action sizes.
     Tasks,
-    /// The quick job: train Vanilla PPO on Pendulum (SB3 defaults, 150k steps) and print return and Sm.
-    Quick {
-        #[arg(long, default_value = "runs/quick")]
-        out: PathBuf,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-    },
 }
 
 fn main() {
@@ -215,12 +217,31 @@ fn real_main() -> Result<()> {
             }
         }
         Command::Methods { family } => methods_cmd(&family)?,
-        Command::Bench { preset, sweep, out, jobs, exclude } => {
+        Command::Bench { preset, sweep, out, jobs, exclude, backend, wait, sbatch_args } => {
             let sweep = match (preset, sweep) {
                 (Some(p), None) => bench::preset(&p)?,
                 (None, Some(f)) => bench::Sweep::from_file(&f)?,
                 _ => bail!("give exactly one of --preset and --sweep"),
             };
+            if backend == "slurm" {
+                let opts = bench::SlurmOptions { wait, sbatch_args };
+                let sub = bench::submit_slurm(&sweep, &out, &opts)?;
+                match &sub.job_id {
+                    None => eprintln!("every cell of the sweep is finished; nothing to submit"),
+                    Some(id) => eprintln!("submitted job array {id}: {} cells ({})", sub.cells, sub.script.display()),
+                }
+                if wait || sub.job_id.is_none() {
+                    let rep = report::write(&out, &exclude)?;
+                    println!("{}", rep.markdown());
+                    let unfinished = sweep.cells().iter().filter(|c| !bench::is_complete(&c.dir(&out))).count();
+                    if unfinished > 0 {
+                        bail!("{unfinished} cells did not finish; see {}/logs", out.display());
+                    }
+                } else {
+                    eprintln!("when it finishes: workbench report {}", out.display());
+                }
+                return Ok(());
+            }
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
             if jobs == 0 {
                 bail!("--jobs must be at least 1");
@@ -269,19 +290,6 @@ fn real_main() -> Result<()> {
                 );
             }
         }
-        Command::Quick { out, seed } => {
-            let out = fresh_dir(&out)?;
-            let cfg = TrainConfig { seed, ..TrainConfig::default() };
-            eprintln!(
-                "training {} on {} for {} steps (seed {seed}) into {}",
-                cfg.method,
-                cfg.task,
-                cfg.total_timesteps,
-                out.display()
-            );
-            let summary = run::train(&cfg, &out, true)?;
-            print_summary(&summary, false);
-        }
     }
     Ok(())
 }
@@ -317,17 +325,6 @@ fn methods_cmd(family: &str) -> Result<()> {
          the literal table and warns."
     );
     Ok(())
-}
-
-/// `base`, or `base-2`, `base-3`, ... if it already holds a run.
-fn fresh_dir(base: &Path) -> Result<PathBuf> {
-    let mut dir = base.to_path_buf();
-    let mut k = 2;
-    while dir.join(run::CONFIG).exists() {
-        dir = PathBuf::from(format!("{}-{k}", base.display()));
-        k += 1;
-    }
-    Ok(dir)
 }
 
 fn print_summary(s: &eval::EvalSummary, json: bool) {

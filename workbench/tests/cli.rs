@@ -164,7 +164,7 @@ fn train_then_eval_json_reports_the_documented_keys() {
 
 #[test]
 fn every_command_has_help_and_tasks_lists_the_registry() {
-    for cmd in ["train", "eval", "smoothness", "rollout", "perf", "tasks", "quick"] {
+    for cmd in ["train", "eval", "smoothness", "rollout", "perf", "tasks", "methods", "bench", "report"] {
         let o = wb(&[cmd, "--help"]);
         assert!(o.status.success() && stdout(&o).contains("Usage"), "{cmd} --help");
     }
