@@ -11,6 +11,8 @@
 #
 # Env: SLURM_LOCAL_CPUS=N advertises N CPUs instead of `nproc` (oversubscribes, so N array tasks
 # can run at once on a small machine); slurmd is then told to trust slurm.conf over the hardware.
+# SLURM_LOCAL_MIN_JOB_AGE=S keeps finished jobs visible to squeue/scontrol for S s (default 4,
+# see MinJobAge below). Both are read by the daemons at start, so change them between stop/start.
 set -euo pipefail
 
 # Daemons and mungekey live in /usr/sbin, which a non-login shell may lack.
@@ -29,14 +31,18 @@ skipping=
 trap 'rc=$?; if [[ $rc -eq 3 && -z $skipping ]]; then exit 1; fi' EXIT
 
 log() { echo "slurm-local: $*" >&2; }
+# `command -v` alone also returns a non-executable file if it finds nothing better; insist on -x.
+have() { local p; p=$(command -v "$1") && [[ -f $p && -x $p ]]; }
 skip() { skipping=1; echo "SKIP: $*"; exit 3; }
 die() { log "$*"; exit 1; }
 
 # ---------------------------------------------------------------------------------------------
-# pid bookkeeping: a pid counts only if the process still exists and has the expected name,
-# so a stale pid file can never make us signal an unrelated process.
+# pid bookkeeping: a pid counts only if the process still exists, has the expected name (so a
+# stale pid file can never make us signal an unrelated process) and is not a zombie: PID 1 on
+# this VM reaps orphans only every second or so, so a killed daemon lingers as <defunct>.
 alive() { # alive NAME PID
-  [[ -n ${2:-} && -r /proc/$2/comm && $(cat "/proc/$2/comm" 2>/dev/null) == "$1" ]]
+  [[ -n ${2:-} && $(cat "/proc/$2/comm" 2>/dev/null) == "$1" ]] || return 1
+  [[ $(ps -o stat= -p "$2" 2>/dev/null) != Z* ]]
 }
 recorded_pid() { cat "$state_dir/$1.pid" 2>/dev/null || true; }
 # Any running process with exactly this name (ours or not).
@@ -66,12 +72,12 @@ show_logs() {
 install_slurm() {
   local missing= t
   for t in sbatch sinfo scontrol slurmctld slurmd munged; do
-    command -v "$t" >/dev/null || missing+=" $t"
+    have "$t" || missing+=" $t"
   done
   [[ -z $missing ]] && return 0
 
   [[ $(id -u) -eq 0 ]] || skip "Slurm not installed (missing:$missing) and not root to install it"
-  command -v apt-get >/dev/null || skip "Slurm not installed (missing:$missing) and no apt-get"
+  have apt-get || skip "Slurm not installed (missing:$missing) and no apt-get"
   log "installing slurm-wlm and munge (missing:$missing)..."
 
   # Package postinsts would try to start the daemons via invoke-rc.d; we start them ourselves
@@ -87,7 +93,8 @@ install_slurm() {
   }
   out=$(apt_install) || rc=$?
   # Only refresh the package lists when the install failed for want of them.
-  if [[ $rc -ne 0 ]] && grep -qE 'Unable to locate package|has no installation candidate|Failed to fetch|404' <<<"$out"; then
+  if [[ $rc -ne 0 ]] && grep -qE 'Unable to locate package|has no installation candidate|Failed to fetch' <<<"$out"; then
+    echo "$out" >&2
     log "apt-get install failed, running apt-get update and retrying"
     apt-get update >&2 || true
     rc=0; out=$(apt_install) || rc=$?
@@ -97,7 +104,7 @@ install_slurm() {
   [[ $rc -eq 0 ]] || skip "apt-get install slurm-wlm munge failed (exit $rc): $(grep -E '^E:' <<<"$out" | head -n1)"
 
   for t in sbatch slurmctld slurmd munged; do
-    command -v "$t" >/dev/null || skip "installed slurm-wlm/munge but '$t' is still missing"
+    have "$t" || skip "installed slurm-wlm/munge but '$t' is still missing"
   done
 }
 
@@ -107,7 +114,7 @@ start_munge() {
   if [[ ! -s $key ]]; then
     log "creating munge key"
     mkdir -p /etc/munge
-    if command -v mungekey >/dev/null; then
+    if have mungekey; then
       mungekey --create --keyfile="$key" --force
     else
       dd if=/dev/urandom of="$key" bs=1024 count=1 status=none
@@ -124,20 +131,22 @@ start_munge() {
   fi
   # munged daemonises itself; it must run as the key's owner. --force removes a stale socket left
   # by a killed munged.
-  runuser -u munge -- munged --force
+  runuser -u munge -- munged --force || { show_logs; die "munged failed to start"; }
   record_from_pidfile munged /run/munge/munged.pid || die "munged did not start"
   # Round trip proves the socket works before slurm depends on it.
   munge -n | unmunge >/dev/null || die "munge/unmunge round trip failed"
 }
 
 # ---------------------------------------------------------------------------------------------
+conf_changed=
 write_conf() {
   if [[ -e $conf ]] && ! grep -qxF "$marker" "$conf"; then
     log "$conf was not written by this script; leaving it alone and using it as is"
     return 0
   fi
-  local cpus mem_total mem extra=
+  local cpus min_job_age mem_total mem extra=
   cpus=${SLURM_LOCAL_CPUS:-$(nproc)}
+  min_job_age=${SLURM_LOCAL_MIN_JOB_AGE:-4}
   # config_overrides: don't drain the node when it advertises more CPUs than it has.
   [[ -n ${SLURM_LOCAL_CPUS:-} ]] && extra="SlurmdParameters=config_overrides"
   mem_total=$(free -m | awk '/^Mem:/ {print $2}')
@@ -180,24 +189,45 @@ ReturnToService=2
 SlurmctldTimeout=30
 SlurmdTimeout=30
 InactiveLimit=0
-MinJobAge=300
+# sbatch --wait polls after 2 s and then multiplies its sleep by 4 (up to 32 s) while the sleep is
+# below MinJobAge/2; MinJobAge=4 keeps it polling every 2 s, so short test jobs return fast.
+# Price: finished jobs vanish from squeue/scontrol about 4 s after they end (no accounting here).
+MinJobAge=$min_job_age
 KillWait=5
 $extra
 NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=debug Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
   chmod 644 "$tmp"
-  mv -f "$tmp" "$conf"
+  if cmp -s "$tmp" "$conf"; then
+    rm -f "$tmp"
+  else
+    mv -f "$tmp" "$conf"
+    conf_changed=1
+  fi
 }
 
 # ---------------------------------------------------------------------------------------------
 node_states() { sinfo -h -N -o '%N %T' 2>/dev/null || true; }
 
+# After a controller restart the node's state (e.g. idle) is restored from StateSaveLocation
+# before slurmd has said hello, so "idle" alone is not proof. If we just started slurmd, also
+# require that the controller has seen its registration (SlurmdStartTime is set from it).
+slurmd_registered() {
+  [[ -z ${slurmd_started_at:-} ]] && return 0
+  local t
+  t=$(scontrol show node "$1" -o 2>/dev/null | grep -o 'SlurmdStartTime=[^ ]*' | cut -d= -f2) || return 1
+  [[ -n $t && $t != None ]] || return 1
+  (($(date -d "$t" +%s 2>/dev/null || echo 0) >= slurmd_started_at - 1))
+}
+
+slurmd_started_at=
 start_slurm() {
   mkdir -p "$log_dir" "$ctld_spool" "$slurmd_spool"
 
   if alive slurmctld "$(recorded_pid slurmctld)" || [[ -n $(running_pid slurmctld) ]]; then
     log "slurmctld already running; not restarting it"
+    [[ -z $conf_changed ]] || log "warning: $conf changed but running daemons keep the old one; run stop, then start"
   else
     # Without -D both daemons fork into the background and write their pid files.
     slurmctld || { show_logs; die "slurmctld failed to start"; }
@@ -207,6 +237,7 @@ start_slurm() {
   if alive slurmd "$(recorded_pid slurmd)" || [[ -n $(running_pid slurmd) ]]; then
     log "slurmd already running; not restarting it"
   else
+    slurmd_started_at=$(date +%s)
     slurmd || { show_logs; die "slurmd failed to start"; }
     record_from_pidfile slurmd /run/slurmd.pid || { show_logs; die "slurmd exited right after start"; }
   fi
@@ -219,7 +250,7 @@ wait_ready() {
     if [[ -n $states ]]; then
       all_idle=1
       while read -r name st; do
-        [[ $st == idle ]] || all_idle=
+        [[ $st == idle ]] && slurmd_registered "$name" || all_idle=
         # A node remembered as down/drained (stale state, an earlier failed start) needs a nudge;
         # only once every few seconds so we don't hammer slurmctld.
         if [[ $st =~ ^(down|drain) ]] && ((SECONDS - last_resume >= 5)); then
@@ -278,7 +309,7 @@ cmd_stop() {
 }
 
 cmd_status() {
-  command -v sinfo >/dev/null || die "sinfo not installed"
+  have sinfo || die "sinfo not installed"
   sinfo
 }
 

@@ -5,8 +5,8 @@
 //! `terminate_when_unhealthy` is true (an unhealthy step ends the episode but is still paid).
 
 use crate::mujoco_env::{Physics, Sim, shared_model, sum_squares};
-use crate::{BoxSpace, StepResult, Task, TaskError, TaskRng, TaskSpec, TaskState, TimeLimit, reseed};
-use rand::{Rng, SeedableRng};
+use crate::{StepResult, Task, TaskError, TaskSpec, TaskState, reseed};
+use rand::Rng;
 use rand_distr::StandardNormal;
 
 #[derive(Debug, Clone)]
@@ -40,29 +40,20 @@ pub struct Ant {
     cfg: AntConfig,
     sim: Sim,
     spec: TaskSpec,
-    rng: TaskRng,
-    limit: TimeLimit,
     torso: usize,
     /// Last step's forward, survive and (negative) control terms.
     terms: [f64; 3],
 }
 
 pub const OBS_DIM: usize = 27;
+pub const ACT_DIM: usize = 8;
 
 impl Ant {
     pub fn new(cfg: AntConfig) -> Result<Self, TaskError> {
-        let sim = Sim::new(shared_model("ant", "ant")?, cfg.frame_skip);
-        let spec = TaskSpec {
-            name: "ant",
-            observation: BoxSpace::symmetric(OBS_DIM, f32::INFINITY),
-            action: BoxSpace::symmetric(8, 1.0),
-            control_dt: sim.dt(),
-            max_episode_steps: cfg.max_episode_steps,
-            substeps: cfg.frame_skip,
-        };
+        let sim = Sim::new(shared_model("ant", "ant")?, cfg.frame_skip, cfg.max_episode_steps);
+        let spec = sim.spec("ant", OBS_DIM, ACT_DIM, 1.0);
         let torso = sim.body_id("torso");
-        let limit = TimeLimit::new(cfg.max_episode_steps);
-        Ok(Self { cfg, sim, spec, rng: TaskRng::seed_from_u64(0), limit, torso, terms: [0.0; 3] })
+        Ok(Self { cfg, sim, spec, torso, terms: [0.0; 3] })
     }
 
     /// Gymnasium's `set_state(qpos, qvel)`, returning the observation into `obs`.
@@ -110,12 +101,12 @@ impl Task for Ant {
     }
 
     fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) {
-        reseed(&mut self.rng, seed);
+        reseed(&mut self.sim.rng, seed);
         let s = self.cfg.reset_noise_scale;
-        let qpos: Vec<f64> = self.sim.init_qpos.iter().map(|q| q + self.rng.random_range(-s..s)).collect();
+        let qpos: Vec<f64> = self.sim.init_qpos.iter().map(|q| q + self.sim.rng.random_range(-s..s)).collect();
         let qvel: Vec<f64> =
-            self.sim.init_qvel.iter().map(|v| v + s * self.rng.sample::<f64, _>(StandardNormal)).collect();
-        self.limit.restart();
+            self.sim.init_qvel.iter().map(|v| v + s * self.sim.rng.sample::<f64, _>(StandardNormal)).collect();
+        self.sim.limit.restart();
         self.set_state(&qpos, &qvel, obs);
     }
 
@@ -132,7 +123,7 @@ impl Task for Ant {
         let reward = self.terms.iter().sum();
         self.observe(obs);
         let terminated = self.cfg.terminate_when_unhealthy && !healthy;
-        StepResult { reward, terminated, truncated: self.limit.tick() }
+        StepResult { reward, terminated, truncated: self.sim.limit.tick() }
     }
 
     fn reward_terms(&self) -> Vec<(&'static str, f64)> {
@@ -140,14 +131,11 @@ impl Task for Ant {
     }
 
     fn save_state(&self) -> TaskState {
-        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.sim.save() }
+        self.sim.save_state()
     }
 
     fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
-        self.sim.load(&s.values, "ant")?;
-        self.rng = s.rng.clone();
-        self.limit.elapsed = s.elapsed;
-        Ok(())
+        self.sim.load_state(s, "ant")
     }
 
     fn physics(&self) -> Option<&Physics> {

@@ -1,8 +1,9 @@
 //! What the MuJoCo tasks share: the embedded models, state setting and frame-skipped stepping,
 //! as Gymnasium's `MujocoEnv` does them.
 
-use crate::TaskError;
+use crate::{BoxSpace, TaskError, TaskRng, TaskSpec, TaskState, TimeLimit};
 use mujoco_rs::prelude::*;
+use rand::SeedableRng;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -33,22 +34,58 @@ pub fn shared_model(task: &'static str, model: &'static str) -> Result<Arc<MjMod
     Ok(compiled)
 }
 
-/// One MuJoCo environment's simulation: data, initial state and frame skip.
+/// One MuJoCo environment: simulation data, initial state, frame skip, and the episode's
+/// generator and clock — what every MuJoCo task has, so each task file holds only its own
+/// observation, reward and reset distribution.
 pub struct Sim {
     pub data: Physics,
     pub init_qpos: Vec<f64>,
     pub init_qvel: Vec<f64>,
     pub frame_skip: usize,
+    pub rng: TaskRng,
+    pub limit: TimeLimit,
     /// Warnings counted before the last reset (`mj_resetData` clears MuJoCo's counters).
     past_warnings: u64,
 }
 
 impl Sim {
-    pub fn new(model: Arc<MjModel>, frame_skip: usize) -> Self {
+    pub fn new(model: Arc<MjModel>, frame_skip: usize, max_episode_steps: usize) -> Self {
         let data = MjData::new(model);
         let init_qpos = data.qpos().to_vec();
         let init_qvel = data.qvel().to_vec();
-        Self { data, init_qpos, init_qvel, frame_skip, past_warnings: 0 }
+        Self {
+            data,
+            init_qpos,
+            init_qvel,
+            frame_skip,
+            rng: TaskRng::seed_from_u64(0),
+            limit: TimeLimit::new(max_episode_steps),
+            past_warnings: 0,
+        }
+    }
+
+    /// The spec of a task on this simulation: unbounded observations, symmetric action bounds.
+    pub fn spec(&self, name: &'static str, obs_dim: usize, act_dim: usize, act_bound: f32) -> TaskSpec {
+        TaskSpec {
+            name,
+            observation: BoxSpace::symmetric(obs_dim, f32::INFINITY),
+            action: BoxSpace::symmetric(act_dim, act_bound),
+            control_dt: self.dt(),
+            max_episode_steps: self.limit.max,
+            substeps: self.frame_skip,
+        }
+    }
+
+    /// The task state: generator, episode clock and simulation.
+    pub fn save_state(&self) -> TaskState {
+        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.save() }
+    }
+
+    pub fn load_state(&mut self, s: &TaskState, task: &'static str) -> Result<(), TaskError> {
+        self.load(&s.values, task)?;
+        self.rng = s.rng.clone();
+        self.limit.elapsed = s.elapsed;
+        Ok(())
     }
 
     pub fn model(&self) -> &MjModel {

@@ -5,8 +5,8 @@
 //! the fingertip-target vector in xyz (z is always 0), episodes never terminate.
 
 use crate::mujoco_env::{Physics, Sim, shared_model, sum_squares};
-use crate::{BoxSpace, StepResult, Task, TaskError, TaskRng, TaskSpec, TaskState, TimeLimit, reseed};
-use rand::{Rng, SeedableRng};
+use crate::{StepResult, Task, TaskError, TaskSpec, TaskState, reseed};
+use rand::Rng;
 
 #[derive(Debug, Clone)]
 pub struct ReacherConfig {
@@ -24,29 +24,20 @@ impl Default for ReacherConfig {
 pub struct Reacher {
     sim: Sim,
     spec: TaskSpec,
-    rng: TaskRng,
-    limit: TimeLimit,
     fingertip: usize,
     target: usize,
     terms: [f64; 2],
 }
 
 pub const OBS_DIM: usize = 11;
+pub const ACT_DIM: usize = 2;
 
 impl Reacher {
     pub fn new(cfg: ReacherConfig) -> Result<Self, TaskError> {
-        let sim = Sim::new(shared_model("reacher", "reacher")?, cfg.frame_skip);
-        let spec = TaskSpec {
-            name: "reacher",
-            observation: BoxSpace::symmetric(OBS_DIM, f32::INFINITY),
-            action: BoxSpace::symmetric(2, 1.0),
-            control_dt: sim.dt(),
-            max_episode_steps: cfg.max_episode_steps,
-            substeps: cfg.frame_skip,
-        };
+        let sim = Sim::new(shared_model("reacher", "reacher")?, cfg.frame_skip, cfg.max_episode_steps);
+        let spec = sim.spec("reacher", OBS_DIM, ACT_DIM, 1.0);
         let (fingertip, target) = (sim.body_id("fingertip"), sim.body_id("target"));
-        let limit = TimeLimit::new(cfg.max_episode_steps);
-        Ok(Self { sim, spec, rng: TaskRng::seed_from_u64(0), limit, fingertip, target, terms: [0.0; 2] })
+        Ok(Self { sim, spec, fingertip, target, terms: [0.0; 2] })
     }
 
     /// Gymnasium's `set_state(qpos, qvel)`, returning the observation into `obs`.
@@ -100,18 +91,19 @@ impl Task for Reacher {
     }
 
     fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) {
-        reseed(&mut self.rng, seed);
-        let mut qpos: Vec<f64> = self.sim.init_qpos.iter().map(|q| q + self.rng.random_range(-0.1..0.1)).collect();
+        reseed(&mut self.sim.rng, seed);
+        let mut qpos: Vec<f64> = self.sim.init_qpos.iter().map(|q| q + self.sim.rng.random_range(-0.1..0.1)).collect();
         let goal = loop {
-            let g: [f64; 2] = [self.rng.random_range(-0.2..0.2), self.rng.random_range(-0.2..0.2)];
+            let g: [f64; 2] = [self.sim.rng.random_range(-0.2..0.2), self.sim.rng.random_range(-0.2..0.2)];
             if (g[0] * g[0] + g[1] * g[1]).sqrt() < 0.2 {
                 break g;
             }
         };
         qpos[2..4].copy_from_slice(&goal);
-        let mut qvel: Vec<f64> = self.sim.init_qvel.iter().map(|v| v + self.rng.random_range(-0.005..0.005)).collect();
+        let mut qvel: Vec<f64> =
+            self.sim.init_qvel.iter().map(|v| v + self.sim.rng.random_range(-0.005..0.005)).collect();
         qvel[2..4].fill(0.0);
-        self.limit.restart();
+        self.sim.limit.restart();
         self.set_state(&qpos, &qvel, obs);
     }
 
@@ -120,7 +112,7 @@ impl Task for Reacher {
         let reward = self.terms.iter().sum();
         self.sim.do_simulation(action);
         self.observe(obs);
-        StepResult { reward, terminated: false, truncated: self.limit.tick() }
+        StepResult { reward, terminated: false, truncated: self.sim.limit.tick() }
     }
 
     fn reward_terms(&self) -> Vec<(&'static str, f64)> {
@@ -128,14 +120,11 @@ impl Task for Reacher {
     }
 
     fn save_state(&self) -> TaskState {
-        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.sim.save() }
+        self.sim.save_state()
     }
 
     fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
-        self.sim.load(&s.values, "reacher")?;
-        self.rng = s.rng.clone();
-        self.limit.elapsed = s.elapsed;
-        Ok(())
+        self.sim.load_state(s, "reacher")
     }
 
     fn physics(&self) -> Option<&Physics> {

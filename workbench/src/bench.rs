@@ -397,7 +397,8 @@ exec {exe} cell --config "$config" --out "$out"
     cmd.args(&opts.sbatch_args).arg(&script);
     let out = cmd.output().context("cannot run sbatch: is Slurm installed and on PATH?")?;
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let job_id = stdout.lines().next().map(|l| l.split(';').next().unwrap_or(l).trim().to_string()).filter(|s| !s.is_empty());
+    let job_id =
+        stdout.lines().next().map(|l| l.split(';').next().unwrap_or(l).trim().to_string()).filter(|s| !s.is_empty());
     if !out.status.success() {
         bail!(
             "sbatch failed ({}){}: {}",
