@@ -4,8 +4,10 @@
 pub mod bench;
 pub mod config;
 pub mod csvio;
+pub mod display;
 pub mod eval;
 pub mod perf;
+pub mod plots;
 pub mod policy;
 pub mod ppo;
 pub mod report;

@@ -256,7 +256,9 @@ impl Report {
     }
 }
 
-/// Read `dir`, write report.md, results.csv and results.json there, and return the report.
+/// Read `dir`, write report.md, results.csv, results.json and the figures (plots/, PNG and
+/// SVG) there, and return the report. A figure that cannot be drawn is a warning: the tables
+/// are written first and stay.
 pub fn write(dir: &Path, exclude: &[String]) -> Result<Report> {
     let (cells, missing) = collect(dir)?;
     if cells.is_empty() {
@@ -266,6 +268,9 @@ pub fn write(dir: &Path, exclude: &[String]) -> Result<Report> {
     run::write_atomic(&dir.join("report.md"), report.markdown().as_bytes())?;
     run::write_atomic(&dir.join("results.csv"), report.csv().as_bytes())?;
     run::write_atomic(&dir.join("results.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    if let Err(e) = crate::plots::write_all(dir, &report, &cells) {
+        eprintln!("warning: figures not drawn: {e:#}");
+    }
     Ok(report)
 }
 

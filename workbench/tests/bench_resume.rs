@@ -76,6 +76,13 @@ fn kill_minus_nine_then_resume_gives_the_uninterrupted_numbers() {
     assert_eq!(cell_results(&killed), cell_results(&straight), "resumed sweep differs from the uninterrupted one");
     let report = |d: &Path| std::fs::read_to_string(d.join("results.csv")).unwrap();
     assert_eq!(report(&killed), report(&straight));
+    for fig in ["curves", "scatter", "bars_sm", "bars_return", "spectrum"] {
+        for ext in ["png", "svg"] {
+            let f = killed.join(format!("plots/{fig}_pendulum.{ext}"));
+            assert!(std::fs::metadata(&f).map(|m| m.len() > 1000).unwrap_or(false), "{} missing or empty", f.display());
+        }
+    }
+    assert!(std::fs::read_to_string(killed.join("report.md")).unwrap().contains("| caps | 3 |"));
 
     // Resuming a finished sweep trains nothing: no cell file changes.
     let stamp =

@@ -1,0 +1,755 @@
+//! Figures of a sweep, written as PNG and SVG under `DIR/plots/`: training curves, return
+//! against Sm, bar charts of Sm and of return, and the action spectrum of a representative
+//! evaluation episode per method. Each figure is drawn by one function generic over the
+//! plotters backend, called once per output format.
+//!
+//! PNG text is rasterised with DejaVu Sans read at run time; without that file only the SVGs
+//! are written (their text is rendered by the viewer) and a warning is printed once.
+
+use crate::report::{CellResult, Report, Row, Stat};
+use anyhow::{Context, Result, bail};
+use plotters::chart::MeshStyle;
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+const FONT_FILE: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+const FAMILY: &str = "sans-serif";
+const SIZE: (u32, u32) = (1000, 600);
+
+/// One colour per method: `bench::PAPER_METHODS` in order, then other methods alphabetically.
+const PALETTE: [RGBColor; 12] = [
+    RGBColor(0x1f, 0x77, 0xb4),
+    RGBColor(0xff, 0x7f, 0x0e),
+    RGBColor(0x2c, 0xa0, 0x2c),
+    RGBColor(0xd6, 0x27, 0x28),
+    RGBColor(0x94, 0x67, 0xbd),
+    RGBColor(0x8c, 0x56, 0x4b),
+    RGBColor(0xe3, 0x77, 0xc2),
+    RGBColor(0x7f, 0x7f, 0x7f),
+    RGBColor(0xbc, 0xbd, 0x22),
+    RGBColor(0x17, 0xbe, 0xcf),
+    RGBColor(0x39, 0x3b, 0x79),
+    RGBColor(0x00, 0x00, 0x00),
+];
+
+/// Write every figure for every task into `dir/plots/` and return the files written.
+///
+/// Per task: `curves_<task>`, `scatter_<task>`, `bars_sm_<task>`, `bars_return_<task>` and
+/// `spectrum_<task>`, each as `.png` and `.svg` (SVG only when the font file is missing).
+/// A cell whose metrics or model cannot be read is left out of its figure with a warning.
+pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Vec<PathBuf>> {
+    let out = dir.join("plots");
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let theme =
+        Theme::new(report.rows.iter().map(|r| r.method.as_str()).chain(cells.iter().map(|c| c.method.as_str())));
+    let png = font_registered();
+    let mut tasks: Vec<&str> =
+        report.rows.iter().map(|r| r.task.as_str()).chain(cells.iter().map(|c| c.task.as_str())).collect();
+    tasks.sort_unstable();
+    tasks.dedup();
+    let mut written = Vec::new();
+    for task in tasks {
+        // A row whose mean is not finite (e.g. no episode entered Sm) is left out where it would be drawn.
+        let rows_with = |ok: &dyn Fn(&Row) -> bool| -> Vec<&Row> {
+            report.rows.iter().filter(|r| r.task == task && ok(r)).collect()
+        };
+        let both = rows_with(&|r| r.sm.mean.is_finite() && r.ret.mean.is_finite());
+        let (sm, ret) = (rows_with(&|r| r.sm.mean.is_finite()), rows_with(&|r| r.ret.mean.is_finite()));
+        let curves = training_curves(task, cells);
+        let spectra = representative_spectra(task, cells);
+        let figures = [
+            (format!("curves_{task}"), Figure::Curves(&curves), !curves.is_empty()),
+            (format!("scatter_{task}"), Figure::Scatter(&both), !both.is_empty()),
+            (format!("bars_sm_{task}"), Figure::Bars(&sm, Metric::Sm), !sm.is_empty()),
+            (format!("bars_return_{task}"), Figure::Bars(&ret, Metric::Return), !ret.is_empty()),
+            (format!("spectrum_{task}"), Figure::Spectrum(&spectra), !spectra.is_empty()),
+        ];
+        for (name, figure, has_data) in &figures {
+            if *has_data {
+                written.extend(render(&out, name, task, figure, &theme, png)?);
+            }
+        }
+    }
+    Ok(written)
+}
+
+/// Register DejaVu Sans as "sans-serif" once; false (after one warning) when it is unavailable.
+fn font_registered() -> bool {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    *REGISTERED.get_or_init(|| {
+        let result = std::fs::read(FONT_FILE).map_err(|e| e.to_string()).and_then(|bytes| {
+            // plotters keeps fonts for the life of the process; one leaked copy is that.
+            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+            plotters::style::register_font(FAMILY, FontStyle::Normal, bytes).map_err(|_| "not a usable font".into())
+        });
+        if let Err(e) = &result {
+            eprintln!(
+                "warning: cannot load {FONT_FILE} ({e}); writing SVG plots only (install fonts-dejavu-core for PNGs)"
+            );
+        }
+        result.is_ok()
+    })
+}
+
+/// Colours per method and the font family text is drawn in.
+struct Theme {
+    family: &'static str,
+    colours: BTreeMap<String, RGBColor>,
+}
+
+impl Theme {
+    fn new<'a>(methods: impl Iterator<Item = &'a str>) -> Self {
+        let paper = crate::bench::PAPER_METHODS;
+        let mut others: Vec<&str> = methods.filter(|m| !paper.contains(m)).collect();
+        others.sort_unstable();
+        others.dedup();
+        let colours = paper
+            .iter()
+            .chain(others.iter())
+            .enumerate()
+            .map(|(i, m)| (m.to_string(), PALETTE[i % PALETTE.len()]))
+            .collect();
+        Self { family: FAMILY, colours }
+    }
+
+    fn colour(&self, method: &str) -> RGBColor {
+        self.colours.get(method).copied().unwrap_or(BLACK)
+    }
+
+    fn font(&self, size: u32) -> TextStyle<'static> {
+        (self.family, size).into_font().color(&BLACK)
+    }
+}
+
+/// What one figure shows.
+enum Figure<'a> {
+    Curves(&'a [Curve]),
+    Scatter(&'a [&'a Row]),
+    Bars(&'a [&'a Row], Metric),
+    Spectrum(&'a [Spectrum]),
+}
+
+#[derive(Clone, Copy)]
+enum Metric {
+    Sm,
+    Return,
+}
+
+impl Metric {
+    fn of(self, row: &Row) -> &Stat {
+        match self {
+            Metric::Sm => &row.sm,
+            Metric::Return => &row.ret,
+        }
+    }
+
+    fn axis(self) -> &'static str {
+        match self {
+            Metric::Sm => "Sm (dimensionless, lower = smoother)",
+            Metric::Return => "evaluation return (sum of rewards per episode)",
+        }
+    }
+}
+
+impl Figure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>, task: &str, theme: &Theme) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        match self {
+            Figure::Curves(curves) => draw_curves(&root, task, curves, theme)?,
+            Figure::Scatter(rows) => draw_scatter(&root, task, rows, theme)?,
+            Figure::Bars(rows, metric) => draw_bars(&root, task, rows, *metric, theme)?,
+            Figure::Spectrum(spectra) => draw_spectrum(&root, task, spectra, theme)?,
+        }
+        root.present()?;
+        Ok(())
+    }
+}
+
+/// Draw `figure` to `out/name.png` (when `png`) and `out/name.svg`; return the paths.
+fn render(out: &Path, name: &str, task: &str, figure: &Figure, theme: &Theme, png: bool) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    if png {
+        let path = out.join(format!("{name}.png"));
+        figure
+            .draw(BitMapBackend::new(&path, SIZE).into_drawing_area(), task, theme)
+            .with_context(|| format!("cannot draw {}", path.display()))?;
+        written.push(path);
+    }
+    let path = out.join(format!("{name}.svg"));
+    figure
+        .draw(SVGBackend::new(&path, SIZE).into_drawing_area(), task, theme)
+        .with_context(|| format!("cannot draw {}", path.display()))?;
+    written.push(path);
+    Ok(written)
+}
+
+/// A white page with `title` across the top and, when `legend` has entries, a legend column
+/// on the right; returns the area left for the chart. Text is placed without measuring it, so
+/// SVGs can be drawn without a font file.
+fn frame<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    legend: &[(String, RGBColor)],
+    theme: &Theme,
+) -> Result<DrawingArea<DB, Shift>>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let (width, _) = root.dim_in_pixel();
+    let centre_top = Pos::new(HPos::Center, VPos::Top);
+    root.draw(&Text::new(title.to_string(), (width as i32 / 2, 12), theme.font(20).pos(centre_top)))?;
+    let body = root.margin(40, 5, 5, 10);
+    if legend.is_empty() {
+        return Ok(body);
+    }
+    let longest = legend.iter().map(|(label, _)| label.chars().count()).max().unwrap_or(0);
+    let legend_width = (longest * 9 + 45) as u32;
+    let (chart, side) = body.split_horizontally(body.dim_in_pixel().0.saturating_sub(legend_width));
+    let left_middle = Pos::new(HPos::Left, VPos::Center);
+    for (i, (label, colour)) in legend.iter().enumerate() {
+        let y = 25 + 24 * i as i32;
+        side.draw(&Rectangle::new([(8, y - 6), (28, y + 6)], colour.filled()))?;
+        side.draw(&Text::new(label.clone(), (36, y), theme.font(15).pos(left_middle)))?;
+    }
+    Ok(chart)
+}
+
+fn legend_of<'a>(methods: impl Iterator<Item = &'a str>, theme: &Theme) -> Vec<(String, RGBColor)> {
+    methods.map(|m| (m.to_string(), theme.colour(m))).collect()
+}
+
+/// A linear chart on `area` with the shared margins and label areas.
+fn linear_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    x: Range<f64>,
+    y: Range<f64>,
+    y_label_width: u32,
+) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>>
+where
+    DB::ErrorType: 'static,
+{
+    Ok(ChartBuilder::on(area)
+        .margin(15)
+        .x_label_area_size(50)
+        .y_label_area_size(y_label_width)
+        .build_cartesian_2d(x, y)?)
+}
+
+/// The shared look of axes: tick and description fonts, axis descriptions.
+fn styled<'m, 'a, 'b, X: Ranged, Y: Ranged, DB: DrawingBackend>(
+    mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
+    x_desc: &str,
+    y_desc: &str,
+    theme: &Theme,
+) -> &'m mut MeshStyle<'a, 'b, X, Y, DB> {
+    mesh.label_style(theme.font(14))
+        .axis_desc_style(theme.font(16))
+        .bold_line_style(BLACK.mix(0.15).stroke_width(1))
+        .light_line_style(BLACK.mix(0.04).stroke_width(1))
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+}
+
+/// `lo..hi` widened by 5 % each side (or by 1 when empty), so marks do not sit on the frame.
+fn padded(lo: f64, hi: f64) -> Range<f64> {
+    if !(lo.is_finite() && hi.is_finite()) {
+        return 0.0..1.0;
+    }
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { lo.abs().max(1.0) * 0.1 };
+    lo - pad..hi + pad
+}
+
+fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+}
+
+/// Tick labels for an axis spanning `lo..hi`: as many decimals as a tenth of the span needs.
+fn tick_format(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    let step = (hi - lo).abs() / 10.0;
+    let digits = if step > 0.0 && step.is_finite() { (-step.log10().floor()).clamp(0.0, 8.0) as usize } else { 3 };
+    move |v| {
+        let text = format!("{v:.digits$}");
+        if text.parse::<f64>() == Ok(0.0) { "0".into() } else { text }
+    }
+}
+
+/// Mean ± `(sx, sy)` bars with end caps around `(x, y)`; a zero or non-finite sd draws nothing.
+fn error_bars<DB: DrawingBackend>(
+    chart: &mut ChartContext<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    (x, y): (f64, f64),
+    (sx, sy): (f64, f64),
+    colour: RGBColor,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let style = colour.stroke_width(2);
+    let cap = |at: (f64, f64), horizontal_bar: bool| {
+        let ends = if horizontal_bar { [(0, -5), (0, 5)] } else { [(-5, 0), (5, 0)] };
+        EmptyElement::at(at) + PathElement::new(ends.to_vec(), style)
+    };
+    if sx.is_finite() && sx > 0.0 {
+        chart.draw_series([PathElement::new(vec![(x - sx, y), (x + sx, y)], style)])?;
+        chart.draw_series([cap((x - sx, y), true), cap((x + sx, y), true)])?;
+    }
+    if sy.is_finite() && sy > 0.0 {
+        chart.draw_series([PathElement::new(vec![(x, y - sy), (x, y + sy)], style)])?;
+        chart.draw_series([cap((x, y - sy), false), cap((x, y + sy), false)])?;
+    }
+    Ok(())
+}
+
+// ---- training curves ----
+
+/// A method's training return over its seeds: `(timesteps, mean, min, max)` per iteration.
+struct Curve {
+    method: String,
+    seeds: usize,
+    points: Vec<(f64, f64, f64, f64)>,
+}
+
+/// `iteration → (timesteps, ep_return_mean)` from a `metrics.csv`, skipping rows without a
+/// finite return.
+fn read_metrics(path: &Path) -> Result<BTreeMap<i64, (f64, f64)>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').map(str::trim).collect();
+    let column = |name: &str| header.iter().position(|h| *h == name);
+    let (Some(it), Some(ts), Some(ret)) = (column("iteration"), column("timesteps"), column("ep_return_mean")) else {
+        bail!("{}: the header lacks iteration, timesteps or ep_return_mean", path.display());
+    };
+    let mut rows = BTreeMap::new();
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let value = |j: usize| cells.get(j).and_then(|c| c.trim().parse::<f64>().ok()).filter(|v| v.is_finite());
+        if let (Some(i), Some(t), Some(r)) = (value(it), value(ts), value(ret)) {
+            rows.insert(i as i64, (t, r));
+        }
+    }
+    Ok(rows)
+}
+
+/// Per method (in report order), its seeds' curves aligned by iteration.
+fn training_curves(task: &str, cells: &[CellResult]) -> Vec<Curve> {
+    by_method(task, cells)
+        .into_iter()
+        .filter_map(|(method, cs)| {
+            let mut at: BTreeMap<i64, Vec<(f64, f64)>> = BTreeMap::new();
+            let mut seeds = 0;
+            for c in cs {
+                match read_metrics(&c.dir.join(crate::run::METRICS)) {
+                    Ok(rows) => {
+                        seeds += 1;
+                        rows.into_iter().for_each(|(i, p)| at.entry(i).or_default().push(p));
+                    }
+                    Err(e) => eprintln!("warning: training curve of {task}/{method}/s{} left out: {e:#}", c.seed),
+                }
+            }
+            let points: Vec<_> = at
+                .into_values()
+                .map(|ps| {
+                    let n = ps.len() as f64;
+                    let (lo, hi) = bounds(ps.iter().map(|p| p.1));
+                    (ps.iter().map(|p| p.0).sum::<f64>() / n, ps.iter().map(|p| p.1).sum::<f64>() / n, lo, hi)
+                })
+                .collect();
+            (!points.is_empty()).then_some(Curve { method, seeds, points })
+        })
+        .collect()
+}
+
+/// The task's cells grouped by method, methods in the report's order.
+fn by_method<'a>(task: &str, cells: &'a [CellResult]) -> Vec<(String, Vec<&'a CellResult>)> {
+    let mut groups: BTreeMap<(usize, String), Vec<&CellResult>> = BTreeMap::new();
+    for c in cells.iter().filter(|c| c.task == task) {
+        let rank = crate::bench::PAPER_METHODS.iter().position(|p| *p == c.method).unwrap_or(usize::MAX);
+        groups.entry((rank, c.method.clone())).or_default().push(c);
+    }
+    groups.into_iter().map(|((_, m), cs)| (m, cs)).collect()
+}
+
+fn draw_curves<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    task: &str,
+    curves: &[Curve],
+    theme: &Theme,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let title = format!("{task}: training return (line = mean over seeds, band = min–max over seeds)");
+    let legend: Vec<_> =
+        curves.iter().map(|c| (format!("{} ({} seeds)", c.method, c.seeds), theme.colour(&c.method))).collect();
+    let area = frame(root, &title, &legend, theme)?;
+    let points = || curves.iter().flat_map(|c| c.points.iter());
+    let (_, t_max) = bounds(points().map(|p| p.0));
+    let (lo, hi) = bounds(points().flat_map(|p| [p.2, p.3]));
+    let (x, y) = (0.0..t_max.max(1.0), padded(lo, hi));
+    let (fx, fy) = (tick_format(x.start, x.end), tick_format(y.start, y.end));
+    let mut chart = linear_chart(&area, x, y, 80)?;
+    styled(&mut chart.configure_mesh(), "environment steps", "episode return (training episodes)", theme)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .draw()?;
+    for c in curves {
+        let colour = theme.colour(&c.method);
+        let band: Vec<(f64, f64)> =
+            c.points.iter().map(|p| (p.0, p.3)).chain(c.points.iter().rev().map(|p| (p.0, p.2))).collect();
+        chart.draw_series([Polygon::new(band, colour.mix(0.15).filled())])?;
+        chart.draw_series(LineSeries::new(c.points.iter().map(|p| (p.0, p.1)), colour.stroke_width(2)))?;
+    }
+    Ok(())
+}
+
+// ---- return against Sm, bar charts ----
+
+fn draw_scatter<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    task: &str,
+    rows: &[&Row],
+    theme: &Theme,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let title = format!("{task}: return vs Sm (mean over seeds, error bars = ±1 sd over seeds)");
+    let area = frame(root, &title, &legend_of(rows.iter().map(|r| r.method.as_str()), theme), theme)?;
+    let spread = |s: &Stat| if s.sd.is_finite() { s.sd } else { 0.0 };
+    let (x_lo, x_hi) = bounds(rows.iter().flat_map(|r| [r.sm.mean - spread(&r.sm), r.sm.mean + spread(&r.sm)]));
+    let (y_lo, y_hi) = bounds(rows.iter().flat_map(|r| [r.ret.mean - spread(&r.ret), r.ret.mean + spread(&r.ret)]));
+    let (x, y) = (padded(x_lo, x_hi), padded(y_lo, y_hi));
+    let (fx, fy) = (tick_format(x.start, x.end), tick_format(y.start, y.end));
+    let mut chart = linear_chart(&area, x, y, 80)?;
+    styled(&mut chart.configure_mesh(), "Sm (lower = smoother)", "evaluation return", theme)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .draw()?;
+    for r in rows {
+        error_bars(&mut chart, (r.sm.mean, r.ret.mean), (r.sm.sd, r.ret.sd), theme.colour(&r.method))?;
+    }
+    let pixels: Vec<_> = rows.iter().map(|r| chart.backend_coord(&(r.sm.mean, r.ret.mean))).collect();
+    let offsets = label_offsets(&pixels, &rows.iter().map(|r| r.method.as_str()).collect::<Vec<_>>());
+    for (r, offset) in rows.iter().zip(offsets) {
+        let point = Circle::new((0, 0), 5, theme.colour(&r.method).filled());
+        let label = Text::new(r.method.clone(), offset, theme.font(13));
+        chart.draw_series([EmptyElement::at((r.sm.mean, r.ret.mean)) + point + label])?;
+    }
+    Ok(())
+}
+
+/// Pixel offsets (of a label's top-left corner from its point) chosen greedily so that labels
+/// overlap neither each other nor the points; the first candidate when every one collides.
+fn label_offsets(points: &[(i32, i32)], labels: &[&str]) -> Vec<(i32, i32)> {
+    const CHAR_WIDTH: i32 = 8;
+    const HEIGHT: i32 = 14;
+    let overlaps = |a: &[i32; 4], b: &[i32; 4]| a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3];
+    let mut taken: Vec<[i32; 4]> = points.iter().map(|&(x, y)| [x - 6, y - 6, x + 6, y + 6]).collect();
+    points
+        .iter()
+        .zip(labels)
+        .map(|(&(x, y), label)| {
+            let w = label.chars().count() as i32 * CHAR_WIDTH;
+            let (right, left) = (8, -8 - w);
+            let candidates =
+                [(right, -18), (right, 4), (left, -18), (left, 4), (right, -34), (right, 20), (left, -34), (left, 20)];
+            let rect = |(dx, dy): (i32, i32)| [x + dx, y + dy, x + dx + w, y + dy + HEIGHT];
+            let pick =
+                candidates.into_iter().find(|c| !taken.iter().any(|t| overlaps(t, &rect(*c)))).unwrap_or(candidates[0]);
+            taken.push(rect(pick));
+            pick
+        })
+        .collect()
+}
+
+/// Horizontal bars of `metric` per method (first method on top) with ±1 sd whiskers.
+fn draw_bars<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    task: &str,
+    rows: &[&Row],
+    metric: Metric,
+    theme: &Theme,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let what = match metric {
+        Metric::Sm => "Sm",
+        Metric::Return => "evaluation return",
+    };
+    let area = frame(root, &format!("{task}: {what} per method (mean over seeds, whiskers = ±1 sd)"), &[], theme)?;
+    let n = rows.len();
+    let stats: Vec<&Stat> = rows.iter().map(|r| metric.of(r)).collect();
+    let sd = |s: &Stat| if s.sd.is_finite() { s.sd } else { 0.0 };
+    let (lo, hi) = bounds(stats.iter().flat_map(|s| [s.mean - sd(s), s.mean + sd(s), 0.0]));
+    let longest = rows.iter().map(|r| r.method.chars().count()).max().unwrap_or(0);
+    let x = padded(lo, hi);
+    let fx = tick_format(x.start, x.end);
+    let mut chart = linear_chart(&area, x, -0.5..n as f64 - 0.5, (longest * 8 + 30) as u32)?;
+    let slot = |i: usize| (n - 1 - i) as f64;
+    let name = |y: &f64| {
+        let i = y.round();
+        let hit = (y - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n;
+        if hit { rows[n - 1 - i as usize].method.clone() } else { String::new() }
+    };
+    styled(&mut chart.configure_mesh(), metric.axis(), "", theme)
+        .disable_y_mesh()
+        .y_labels(n)
+        .y_label_formatter(&name)
+        .x_label_formatter(&fx)
+        .draw()?;
+    for (i, (r, s)) in rows.iter().zip(&stats).enumerate() {
+        let (colour, y) = (theme.colour(&r.method), slot(i));
+        chart.draw_series([Rectangle::new([(0.0, y - 0.35), (s.mean, y + 0.35)], colour.mix(0.85).filled())])?;
+        error_bars(&mut chart, (s.mean, y), (s.sd, 0.0), BLACK)?;
+    }
+    Ok(())
+}
+
+// ---- action spectra ----
+
+/// The seed-averaged-over-dimensions amplitude spectrum of one evaluation episode.
+struct Spectrum {
+    method: String,
+    seed: u64,
+    freqs_hz: Vec<f64>,
+    amplitude: Vec<f64>,
+}
+
+/// Per method, the spectrum of one deterministic evaluation episode of the seed whose
+/// evaluation return is nearest the method's median over seeds.
+fn representative_spectra(task: &str, cells: &[CellResult]) -> Vec<Spectrum> {
+    let groups = by_method(task, cells);
+    if groups.is_empty() {
+        return Vec::new();
+    }
+    let rate_hz = match tasks::make(task) {
+        Ok(t) => 1.0 / t.spec().control_dt,
+        Err(e) => {
+            eprintln!("warning: no spectrum plot for {task}: {e}");
+            return Vec::new();
+        }
+    };
+    groups
+        .into_iter()
+        .filter_map(|(method, cs)| {
+            let cell = representative(&cs)?;
+            episode_spectrum(cell, rate_hz)
+                .map_err(|e| eprintln!("warning: spectrum of {task}/{method}/s{} left out: {e:#}", cell.seed))
+                .ok()
+        })
+        .collect()
+}
+
+/// The cell whose evaluation return is nearest the median over `cells` (lower seed on ties).
+fn representative<'a>(cells: &[&'a CellResult]) -> Option<&'a CellResult> {
+    let mut returns: Vec<f64> = cells.iter().map(|c| c.eval.return_mean).filter(|r| r.is_finite()).collect();
+    returns.sort_by(f64::total_cmp);
+    let n = returns.len();
+    let median = if n == 0 { f64::NAN } else { (returns[(n - 1) / 2] + returns[n / 2]) / 2.0 };
+    let distance = |c: &CellResult| {
+        let d = (c.eval.return_mean - median).abs();
+        if d.is_finite() { d } else { f64::INFINITY }
+    };
+    cells.iter().copied().min_by(|a, b| distance(a).total_cmp(&distance(b)).then(a.seed.cmp(&b.seed)))
+}
+
+fn episode_spectrum(cell: &CellResult, rate_hz: f64) -> Result<Spectrum> {
+    let loaded = crate::run::load(&cell.dir)?;
+    let episodes = crate::eval::run_episodes(&loaded.policy, &loaded.config.task, loaded.config.seed, 1)?;
+    let Some(episode) = episodes.first() else { bail!("the evaluation produced no episode") };
+    let per_dim = crate::smoothness::spectra(&episode.actions);
+    let bins = per_dim.first().map_or(0, Vec::len);
+    if bins == 0 {
+        bail!("the episode is too short for a spectrum ({} steps)", episode.actions.len());
+    }
+    let amplitude = (0..bins).map(|k| per_dim.iter().map(|d| d[k]).sum::<f64>() / per_dim.len() as f64).collect();
+    let freqs_hz = crate::smoothness::bin_frequencies(bins, rate_hz);
+    Ok(Spectrum { method: cell.method.clone(), seed: cell.seed, freqs_hz, amplitude })
+}
+
+fn draw_spectrum<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    task: &str,
+    spectra: &[Spectrum],
+    theme: &Theme,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let title = format!("{task}: action spectrum of one evaluation episode (seed nearest the median return)");
+    let legend: Vec<_> =
+        spectra.iter().map(|s| (format!("{} (s{})", s.method, s.seed), theme.colour(&s.method))).collect();
+    let area = frame(root, &title, &legend, theme)?;
+    let (_, f_max) = bounds(spectra.iter().flat_map(|s| s.freqs_hz.iter().copied()));
+    let (_, a_max) = bounds(spectra.iter().flat_map(|s| s.amplitude.iter().copied()));
+    let a_max = if a_max > 0.0 { a_max } else { 1.0 };
+    // Amplitudes below 1e-6 of the peak (exact zeros included) are drawn at that floor.
+    let (a_min, _) = bounds(spectra.iter().flat_map(|s| s.amplitude.iter().copied()).filter(|a| *a > 0.0));
+    let floor = a_min.max(a_max * 1e-6).min(a_max / 10.0);
+    let x = 0.0..f_max.max(1e-9);
+    let fx = tick_format(x.start, x.end);
+    let mut chart = ChartBuilder::on(&area)
+        .margin(15)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x, (floor..a_max * 2.0).log_scale())?;
+    styled(
+        &mut chart.configure_mesh(),
+        "frequency (Hz)",
+        "amplitude (mean over action dims, actions on [-1, 1])",
+        theme,
+    )
+    .x_label_formatter(&fx)
+    .y_label_formatter(&|v| format!("{v:.0e}"))
+    .draw()?;
+    for s in spectra {
+        let points = s.freqs_hz.iter().zip(&s.amplitude).map(|(f, a)| (*f, a.max(floor)));
+        chart.draw_series(LineSeries::new(points, theme.colour(&s.method).stroke_width(2)))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::EvalSummary;
+
+    fn cell(root: &Path, method: &str, seed: u64, ret: f64, sm: f64, metrics: &str) -> CellResult {
+        let dir = root.join("cells/toy").join(method).join(format!("s{seed}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join(crate::run::METRICS), metrics).unwrap();
+        let eval = EvalSummary {
+            task: "toy".into(),
+            episodes: 1,
+            return_mean: ret,
+            return_std: 0.0,
+            sm_mean: sm,
+            sm_std: 0.0,
+            sm_episodes: 1,
+            median_length: 10,
+            returns: vec![ret],
+            lengths: vec![10],
+        };
+        CellResult { task: "toy".into(), method: method.into(), seed, dir, eval }
+    }
+
+    fn metrics(offset: f64) -> String {
+        let mut s = "iteration,timesteps,ep_return_mean,ep_len_mean\n".to_string();
+        for i in 1..=20 {
+            let r = if i == 3 { "nan".to_string() } else { format!("{}", -1000.0 + 30.0 * i as f64 + offset) };
+            s += &format!("{i},{},{r},200\n", 2048 * i);
+        }
+        s
+    }
+
+    fn check(paths: &[PathBuf]) {
+        for p in paths {
+            let bytes = std::fs::read(p).unwrap();
+            match p.extension().and_then(|e| e.to_str()) {
+                Some("png") => assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "{} is not a PNG", p.display()),
+                Some("svg") => {
+                    assert!(String::from_utf8_lossy(&bytes).contains("<svg"), "{} is not an SVG", p.display())
+                }
+                other => panic!("unexpected file {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn metrics_rows_align_by_iteration_and_skip_nan() {
+        let tmp = tempfile::tempdir().unwrap();
+        let cells = vec![
+            cell(tmp.path(), "vanilla", 0, -900.0, 0.004, &metrics(0.0)),
+            cell(tmp.path(), "vanilla", 1, -950.0, 0.003, &metrics(10.0)),
+        ];
+        let curves = training_curves("toy", &cells);
+        assert_eq!((curves.len(), curves[0].seeds, curves[0].points.len()), (1, 2, 19));
+        let (t, mean, lo, hi) = curves[0].points[0];
+        assert_eq!((t, mean, lo, hi), (2048.0, -965.0, -970.0, -960.0));
+        let refs: Vec<&CellResult> = cells.iter().collect();
+        assert_eq!(representative(&refs).map(|c| c.seed), Some(0));
+    }
+
+    #[test]
+    fn write_all_produces_pngs_and_svgs() {
+        let tmp = tempfile::tempdir().unwrap();
+        let mut cells = Vec::new();
+        for (k, method) in ["vanilla", "caps", "lipsnet", "my_new_method"].iter().enumerate() {
+            for seed in 0..3 {
+                let ret = -900.0 - 100.0 * k as f64 - 10.0 * seed as f64;
+                let sm = 0.004 / (k + 1) as f64 + 1e-4 * seed as f64;
+                cells.push(cell(tmp.path(), method, seed, ret, sm, &metrics(5.0 * seed as f64)));
+            }
+        }
+        let report = crate::report::build(&cells, vec![], &[]);
+        // "toy" is no registered task, so the spectrum is left out with a warning.
+        let paths = write_all(tmp.path(), &report, &cells).unwrap();
+        let names: Vec<String> = paths.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+        for stem in ["curves_toy", "scatter_toy", "bars_sm_toy", "bars_return_toy"] {
+            assert!(names.contains(&format!("{stem}.svg")), "{names:?}");
+            assert_eq!(names.contains(&format!("{stem}.png")), font_registered(), "{names:?}");
+        }
+        assert!(paths.iter().all(|p| p.starts_with(tmp.path().join("plots"))));
+        check(&paths);
+    }
+
+    #[test]
+    fn spectrum_figure_draws_from_synthetic_spectra_and_svg_needs_no_font() {
+        let tmp = tempfile::tempdir().unwrap();
+        let spectrum = |method: &str, k: f64| {
+            let amplitude: Vec<f64> = (0..100).map(|i| if i == 0 { 0.0 } else { (-(i as f64) / k).exp() }).collect();
+            Spectrum {
+                method: method.into(),
+                seed: 1,
+                freqs_hz: crate::smoothness::bin_frequencies(100, 20.0),
+                amplitude,
+            }
+        };
+        let spectra = [spectrum("vanilla", 30.0), spectrum("caps", 5.0)];
+        let mut theme = Theme::new(["vanilla", "caps"].into_iter());
+        let paths =
+            render(tmp.path(), "spectrum_toy", "toy", &Figure::Spectrum(&spectra), &theme, font_registered()).unwrap();
+        assert_eq!(paths.len(), if font_registered() { 2 } else { 1 });
+        check(&paths);
+        // The SVG path must not need font metrics: an unregistered family stands in for a
+        // missing font file, for every kind of figure.
+        theme.family = "no-such-font-family";
+        let report = crate::report::build(&[cell(tmp.path(), "vanilla", 0, -1.0, 0.1, &metrics(0.0))], vec![], &[]);
+        let rows: Vec<&Row> = report.rows.iter().collect();
+        let curves =
+            [Curve { method: "vanilla".into(), seeds: 1, points: vec![(0.0, 1.0, 0.0, 2.0), (1.0, 2.0, 1.0, 3.0)] }];
+        let figures = [
+            Figure::Spectrum(&spectra),
+            Figure::Curves(&curves),
+            Figure::Scatter(&rows),
+            Figure::Bars(&rows, Metric::Sm),
+        ];
+        for (i, f) in figures.iter().enumerate() {
+            let paths = render(tmp.path(), &format!("nofont{i}"), "toy", f, &theme, false).unwrap();
+            check(&paths);
+        }
+    }
+
+    /// Renders a real sweep for a look: `PLOTS_DEMO_DIR=/path/to/sweep cargo test --release -p
+    /// workbench plots::tests::demo -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn demo() {
+        let Ok(dir) = std::env::var("PLOTS_DEMO_DIR") else { return };
+        let dir = PathBuf::from(dir);
+        let (cells, missing) = crate::report::collect(&dir).unwrap();
+        let report = crate::report::build(&cells, missing, &[]);
+        for p in write_all(&dir, &report, &cells).unwrap() {
+            println!("{}", p.display());
+        }
+    }
+}
