@@ -178,3 +178,16 @@ impl Sim {
 pub fn sum_squares(action: &[f32]) -> f64 {
     action.iter().map(|a| (*a as f64).powi(2)).sum()
 }
+
+/// World poses of every geom at one instant (`geom_xpos`, row-major `geom_xmat`), what a viewer
+/// needs to draw a frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeomPoses {
+    pub time: f64,
+    pub pos: Vec<[f64; 3]>,
+    pub mat: Vec<[f64; 9]>,
+}
+
+pub fn geom_poses(data: &Physics) -> GeomPoses {
+    GeomPoses { time: data.time(), pos: data.geom_xpos().to_vec(), mat: data.geom_xmat().to_vec() }
+}

@@ -16,6 +16,9 @@ pub struct Episode {
     pub ret: f64,
     /// Applied actions scaled to [-1, 1] (the signal Sm is defined on), one row per step.
     pub actions: Trajectory,
+    pub rewards: Vec<f64>,
+    /// Geom poses after each step (only when recorded, and only for MuJoCo tasks).
+    pub frames: Vec<tasks::mujoco_env::GeomPoses>,
 }
 
 /// The figures of an evaluation; the JSON keys are part of the CLI contract.
@@ -46,6 +49,17 @@ pub fn mean_std(x: &[f64]) -> (f64, f64) {
 /// Run `episodes` deterministic episodes of `task_name` for the run seeded `seed`. The envs of
 /// one batch step in lockstep so the policy runs batched and the physics in parallel.
 pub fn run_episodes(policy: &Policy, task_name: &str, seed: u64, episodes: usize) -> Result<Vec<Episode>> {
+    run_episodes_recorded(policy, task_name, seed, episodes, false)
+}
+
+/// [`run_episodes`], keeping the geom poses of every step when `record_frames` (for viewers).
+pub fn run_episodes_recorded(
+    policy: &Policy,
+    task_name: &str,
+    seed: u64,
+    episodes: usize,
+    record_frames: bool,
+) -> Result<Vec<Episode>> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let batch = 16.min(episodes.max(1));
@@ -62,7 +76,7 @@ pub fn run_episodes(policy: &Policy, task_name: &str, seed: u64, episodes: usize
             .map(|(&k, (t, o))| {
                 let s = seeds::eval_episode_seed(seed, k);
                 t.reset(Some(s), o);
-                Episode { seed: s, ret: 0.0, actions: Vec::new() }
+                Episode { seed: s, ret: 0.0, actions: Vec::new(), rewards: Vec::new(), frames: Vec::new() }
             })
             .collect();
         let mut alive = vec![true; ids.len()];
@@ -83,7 +97,11 @@ pub fn run_episodes(policy: &Policy, task_name: &str, seed: u64, episodes: usize
                     .for_each(|((((t, o), act), ep), live)| {
                         let r = t.step(act, o);
                         ep.ret += r.reward;
+                        ep.rewards.push(r.reward);
                         ep.actions.push(spec.action.to_unit(act));
+                        if let Some(data) = t.physics().filter(|_| record_frames) {
+                            ep.frames.push(tasks::mujoco_env::geom_poses(data));
+                        }
                         *live = !r.done();
                     })
             });

@@ -6,6 +6,8 @@ pub mod config;
 pub mod csvio;
 pub mod display;
 pub mod eval;
+#[cfg(feature = "rerun")]
+pub mod inspect;
 pub mod perf;
 pub mod plots;
 pub mod policy;

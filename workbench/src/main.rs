@@ -16,6 +16,17 @@ struct Cli {
     command: Command,
 }
 
+/// Where to stream an inspection (rerun viewer or recording).
+#[derive(clap::Args, Debug, Clone, Default)]
+struct InspectArgs {
+    /// Stream to a rerun viewer (spawned from PATH; `pip install rerun-sdk==0.36.3`).
+    #[arg(long)]
+    rerun: bool,
+    /// Save a rerun recording to this .rrd file (open it with `rerun FILE`).
+    #[arg(long, value_name = "FILE")]
+    rrd: Option<PathBuf>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Train one policy and evaluate it; writes config.toml, metrics.csv, model.safetensors, eval.json.
@@ -46,6 +57,8 @@ enum Command {
         /// Evaluation episodes after training.
         #[arg(long)]
         episodes: Option<usize>,
+        #[command(flatten)]
+        inspect: InspectArgs,
     },
     /// Evaluate a trained run with deterministic actions: return and Sm, mean and sd.
     Eval {
@@ -57,6 +70,17 @@ enum Command {
         /// Print JSON (keys return_mean, return_std, sm_mean, sm_std, ...).
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        inspect: InspectArgs,
+    },
+    /// Replay a trained policy into rerun: actions, spectra and the 3D rollout per episode.
+    View {
+        /// Run directory written by `train`.
+        dir: PathBuf,
+        #[arg(long, default_value_t = 3)]
+        episodes: usize,
+        #[command(flatten)]
+        inspect: InspectArgs,
     },
     /// Sm of a logged action trajectory: a CSV with a header row and one column per action dimension.
     Smoothness {
@@ -131,6 +155,8 @@ enum Command {
         /// With --backend slurm: an extra sbatch argument (repeatable), e.g. --sbatch-arg=--partition=cpu.
         #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
         sbatch_args: Vec<String>,
+        #[command(flatten)]
+        inspect: InspectArgs,
     },
     /// Write the results table (report.md, results.csv, results.json) of a sweep directory.
     Report {
@@ -166,11 +192,14 @@ fn real_main() -> Result<()> {
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
     }
     match Cli::parse().command {
-        Command::Train { resume: Some(dir), .. } => {
+        Command::Train { resume: Some(dir), inspect, .. } => {
+            if inspect.rerun || inspect.rrd.is_some() {
+                bail!("--rerun/--rrd are not available with --resume; use `workbench view` on the finished run");
+            }
             let summary = run::resume(&dir, true)?;
             print_summary(&summary, false);
         }
-        Command::Train { task, method, seed, steps, out, config, set, episodes, resume: None } => {
+        Command::Train { task, method, seed, steps, out, config, set, episodes, resume: None, inspect } => {
             let out = out.context("--out is required")?;
             let mut overrides = Vec::new();
             let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
@@ -191,17 +220,38 @@ fn real_main() -> Result<()> {
             }
             overrides.extend(set);
             let cfg = TrainConfig::resolve(config.as_deref(), &overrides)?;
-            let summary = run::train(&cfg, &out, true)?;
+            let summary = match open_inspector(&inspect, "workbench-train")? {
+                None => run::train(&cfg, &out, true)?,
+                Some(ins) => {
+                    let summary = train_inspected(&cfg, &out, &ins)?;
+                    inspect_episodes(&ins, &out, cfg.eval_episodes)?;
+                    summary
+                }
+            };
             print_summary(&summary, false);
             eprintln!("run written to {}", out.display());
         }
-        Command::Eval { dir, episodes, json } => {
+        Command::Eval { dir, episodes, json, inspect } => {
             if episodes == 0 {
                 bail!("--episodes must be at least 1");
             }
-            let loaded = run::load(&dir)?;
-            let summary = eval::evaluate(&loaded.policy, &loaded.config.task, loaded.config.seed, episodes)?;
+            let summary = match open_inspector(&inspect, "workbench-eval")? {
+                None => {
+                    let loaded = run::load(&dir)?;
+                    eval::evaluate(&loaded.policy, &loaded.config.task, loaded.config.seed, episodes)?
+                }
+                Some(ins) => inspect_episodes(&ins, &dir, episodes)?,
+            };
             print_summary(&summary, json);
+        }
+        Command::View { dir, episodes, inspect } => {
+            if episodes == 0 {
+                bail!("--episodes must be at least 1");
+            }
+            let target = if inspect.rrd.is_none() { InspectArgs { rerun: true, rrd: None } } else { inspect };
+            let ins = open_inspector(&target, "workbench-view")?.expect("a target is set");
+            let summary = inspect_episodes(&ins, &dir, episodes)?;
+            print_summary(&summary, false);
         }
         Command::Smoothness { csv, low, high, rate } => smoothness_cmd(&csv, &low, &high, rate)?,
         Command::Rollout { task, seed, actions, out } => rollout_cmd(&task, seed, &actions, &out)?,
@@ -217,7 +267,8 @@ fn real_main() -> Result<()> {
             }
         }
         Command::Methods { family } => methods_cmd(&family)?,
-        Command::Bench { preset, sweep, out, jobs, exclude, backend, wait, sbatch_args } => {
+        Command::Bench { preset, sweep, out, jobs, exclude, backend, wait, sbatch_args, inspect } => {
+            let inspector = open_inspector(&inspect, "workbench-bench")?;
             let sweep = match (preset, sweep) {
                 (Some(p), None) => bench::preset(&p)?,
                 (None, Some(f)) => bench::Sweep::from_file(&f)?,
@@ -260,6 +311,9 @@ fn real_main() -> Result<()> {
             }
             let rep = report::write(&out, &exclude)?;
             println!("{}", rep.markdown());
+            if let Some(ins) = &inspector {
+                inspect_sweep(ins, &out)?;
+            }
             if !outcome.failed.is_empty() {
                 bail!("{} cells failed; rerun the same command to retry them", outcome.failed.len());
             }
@@ -292,6 +346,74 @@ fn real_main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(feature = "rerun")]
+type Inspector = workbench::inspect::Inspector;
+#[cfg(not(feature = "rerun"))]
+type Inspector = std::convert::Infallible;
+
+fn open_inspector(args: &InspectArgs, app: &str) -> Result<Option<Inspector>> {
+    #[cfg(feature = "rerun")]
+    {
+        if let Some(p) = &args.rrd {
+            workbench::inspect::check_rrd_path(p)?;
+        }
+        workbench::inspect::Inspector::open(
+            &workbench::inspect::Target { viewer: args.rerun, rrd: args.rrd.clone() },
+            app,
+        )
+    }
+    #[cfg(not(feature = "rerun"))]
+    {
+        let _ = app;
+        if args.rerun || args.rrd.is_some() {
+            bail!(
+                "this workbench was built without the `rerun` feature; rebuild with default features for --rerun/--rrd"
+            );
+        }
+        Ok(None)
+    }
+}
+
+/// Train with live per-iteration scalars, plus one deterministic evaluation episode each
+/// iteration for its return and Sm (on evaluation seeds, so training is unaffected).
+fn train_inspected(cfg: &TrainConfig, out: &Path, ins: &Inspector) -> Result<eval::EvalSummary> {
+    #[cfg(feature = "rerun")]
+    {
+        run::train_observed(cfg, out, true, &mut |t, m| {
+            let probe = eval::evaluate(&t.policy, &cfg.task, cfg.seed, 1)?;
+            ins.training(m, &[("eval_return".into(), probe.return_mean), ("eval_sm".into(), probe.sm_mean)])
+        })
+    }
+    #[cfg(not(feature = "rerun"))]
+    match *ins {}
+}
+
+/// Log `episodes` evaluation episodes of the run in `dir`.
+fn inspect_episodes(ins: &Inspector, dir: &Path, episodes: usize) -> Result<eval::EvalSummary> {
+    #[cfg(feature = "rerun")]
+    {
+        let loaded = run::load(dir)?;
+        ins.episodes(&loaded.policy, &loaded.config.task, loaded.config.seed, episodes)
+    }
+    #[cfg(not(feature = "rerun"))]
+    match *ins {}
+}
+
+/// Log a finished sweep: each cell's training curve, then two episodes of each cell.
+fn inspect_sweep(ins: &Inspector, out: &Path) -> Result<()> {
+    #[cfg(feature = "rerun")]
+    {
+        let (cells, _) = report::collect(out)?;
+        for c in &cells {
+            eprintln!("logging {} {} s{}", c.task, c.method, c.seed);
+            ins.episodes(&run::load(&c.dir)?.policy, &c.task, c.seed, 2)?;
+        }
+        ins.flush()
+    }
+    #[cfg(not(feature = "rerun"))]
+    match *ins {}
 }
 
 fn methods_cmd(family: &str) -> Result<()> {

@@ -86,8 +86,16 @@ pub fn progress_bar(total: u64, label: &str) -> ProgressBar {
     bar
 }
 
+/// Called after every iteration (and its checkpoint) with the trainer; an error stops the run.
+pub type Observer<'a> = &'a mut dyn FnMut(&Trainer, &IterationMetrics) -> Result<()>;
+
 /// Train `cfg` into `out` (which must not hold a run already), then evaluate.
 pub fn train(cfg: &TrainConfig, out: &Path, show_progress: bool) -> Result<EvalSummary> {
+    train_observed(cfg, out, show_progress, &mut |_, _| Ok(()))
+}
+
+/// [`train`] with an observer of each iteration (live inspection).
+pub fn train_observed(cfg: &TrainConfig, out: &Path, show_progress: bool, observer: Observer) -> Result<EvalSummary> {
     cfg.validate()?;
     if out.join(CONFIG).exists() {
         bail!(
@@ -99,7 +107,7 @@ pub fn train(cfg: &TrainConfig, out: &Path, show_progress: bool) -> Result<EvalS
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     write_atomic(&out.join(CONFIG), cfg.to_toml().as_bytes())?;
     let csv = MetricsCsv::create(&out.join(METRICS))?;
-    train_from(cfg, out, trainer, csv, show_progress)
+    train_from(cfg, out, trainer, csv, show_progress, observer)
 }
 
 /// Continue a killed `train` run in `dir` from its last checkpoint (or from the start if it
@@ -125,7 +133,7 @@ pub fn resume(dir: &Path, show_progress: bool) -> Result<EvalSummary> {
         eprintln!("no checkpoint in {}; training from the start", dir.display());
     }
     let csv = MetricsCsv::reopen(&dir.join(METRICS), trainer.iteration)?;
-    train_from(&cfg, dir, trainer, csv, show_progress)
+    train_from(&cfg, dir, trainer, csv, show_progress, &mut |_, _| Ok(()))
 }
 
 fn new_trainer(cfg: &TrainConfig) -> Result<Trainer> {
@@ -156,6 +164,7 @@ fn train_from(
     mut trainer: Trainer,
     mut csv: MetricsCsv,
     show_progress: bool,
+    observer: Observer,
 ) -> Result<EvalSummary> {
     let bar = if show_progress {
         progress_bar(cfg.total_timesteps as u64, &format!("{} {} s{}", cfg.task, cfg.method, cfg.seed))
@@ -170,7 +179,7 @@ fn train_from(
         }
         bar.set_position(m.timesteps.min(cfg.total_timesteps) as u64);
         bar.set_message(format!("return {:.1}", m.ep_return_mean));
-        Ok(())
+        observer(t, m)
     });
     bar.finish_and_clear();
     if let Err(e) = result {

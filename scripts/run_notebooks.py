@@ -1,0 +1,24 @@
+"""Run every notebook in a folder with the `rust` (evcxr) kernel; exit 1 on the first error."""
+import pathlib
+import sys
+import time
+
+import nbclient
+import nbformat
+
+folder = pathlib.Path(sys.argv[1])
+books = sorted(folder.glob("*.ipynb")) if len(sys.argv) < 3 else [folder / n for n in sys.argv[2:]]
+failed = 0
+for path in books:
+    nb = nbformat.read(path, as_version=4)
+    start = time.time()
+    client = nbclient.NotebookClient(nb, kernel_name="rust", timeout=1800, resources={"metadata": {"path": str(folder)}})
+    try:
+        client.execute()
+        status = "ok"
+    except nbclient.exceptions.CellExecutionError as e:
+        status = f"FAILED\n{e}"
+        failed += 1
+    print(f"notebook {path.name}: {status} ({time.time() - start:.0f} s)", flush=True)
+print(f"{len(books) - failed} passed, {failed} failed")
+sys.exit(1 if failed else 0)

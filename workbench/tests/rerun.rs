@@ -1,0 +1,77 @@
+//! `--rrd` recordings of training and of an Ant evaluation, read back with rerun's reader:
+//! entity paths, archetypes, step counts, and that the logged spectrum is the one Sm uses.
+#![cfg(feature = "rerun")]
+
+use std::path::Path;
+use std::process::Command;
+use viz::read::{entities, num_rows, open, rows, tensor_f64};
+use viz::rerun;
+
+fn wb(args: &[&str]) -> std::process::Output {
+    let o = Command::new(env!("CARGO_BIN_EXE_workbench")).args(args).output().unwrap();
+    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+fn scalars(engine: &viz::read::Engine, entity: &str, index: &str) -> Vec<f64> {
+    let r: Vec<Vec<rerun::components::Scalar>> = rows(engine, entity, "Scalars:scalars", Some(index));
+    r.iter().map(|v| v[0].0.0).collect()
+}
+
+#[test]
+fn ant_training_and_evaluation_recordings_hold_scalars_shapes_poses_actions_and_spectra() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("ant");
+    let train_rrd = tmp.path().join("train.rrd");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    wb(&[
+        "train",
+        "--task",
+        "ant",
+        "--steps",
+        "512",
+        "--set",
+        "ppo.n_steps=256",
+        "--episodes",
+        "1",
+        "--out",
+        &s(&run),
+        "--rrd",
+        &s(&train_rrd),
+    ]);
+    let (engine, blueprint) = open(&train_rrd);
+    assert!(blueprint.is_some(), "a default blueprint is saved with the recording");
+    let paths = entities(&engine);
+    for p in ["/train/loss", "/train/value_loss", "/train/ep_return_mean", "/train/eval_sm", "/train/eval_return"] {
+        assert!(paths.contains(&p.to_string()), "{p} missing from {paths:?}");
+    }
+    assert_eq!(num_rows(&engine, "/train/loss", "iteration"), 2, "one row per PPO iteration");
+
+    let eval_rrd = tmp.path().join("eval.rrd");
+    let o = wb(&["eval", &s(&run), "--episodes", "2", "--json", "--rrd", &s(&eval_rrd)]);
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (engine, _) = open(&eval_rrd);
+    let paths = entities(&engine);
+    for k in 0..2 {
+        let steps = summary["lengths"][k].as_u64().unwrap();
+        for j in 0..8 {
+            let actions = format!("/eval/episode_{k}/actions/dim_{j}");
+            assert_eq!(num_rows(&engine, &actions, "step"), steps, "{actions}: one row per control step");
+        }
+        // Every Ant geom is drawn: the floor plane, the torso sphere, the leg capsules.
+        let geoms: Vec<&String> =
+            paths.iter().filter(|p| p.starts_with(&format!("/world/episode_{k}/geom_"))).collect();
+        assert_eq!(geoms.len(), 14, "{geoms:?}");
+        assert!(geoms.iter().any(|g| g.ends_with("_torso_geom")) && geoms.iter().any(|g| g.ends_with("_floor")));
+        let torso = geoms.iter().find(|g| g.ends_with("_torso_geom")).unwrap();
+        assert_eq!(num_rows(&engine, torso, "step"), steps, "a pose per control step");
+    }
+    // The logged spectrum is the spectrum of the logged actions, as the Sm computation takes it.
+    let actions = scalars(&engine, "/eval/episode_0/actions/dim_3", "step");
+    let logged: Vec<Vec<rerun::components::TensorData>> =
+        rows(&engine, "/eval/episode_0/spectrum/dim_3", "BarChart:values", None);
+    let expected = workbench::smoothness::amplitude_spectrum(&actions);
+    assert_eq!(tensor_f64(&logged[0][0]), expected);
+    let sm = workbench::smoothness::smoothness_of_spectrum(&expected);
+    assert!(sm.is_finite() && sm > 0.0);
+}
