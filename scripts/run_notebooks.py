@@ -17,7 +17,13 @@ for path in books:
         client.execute()
         status = "ok"
     except nbclient.exceptions.CellExecutionError as e:
-        status = f"FAILED\n{e}"
+        # evcxr reports compile errors as cell output, not in the exception: show them.
+        shown = []
+        for cell in nb.cells:
+            for out in cell.get("outputs", []):
+                if out.get("output_type") == "error" or out.get("name") == "stderr":
+                    shown.append(out.get("text") or "\n".join(out.get("traceback", [])) or str(out))
+        status = "FAILED\n" + str(e) + "\n" + "\n".join(shown)
         failed += 1
     print(f"notebook {path.name}: {status} ({time.time() - start:.0f} s)", flush=True)
 print(f"{len(books) - failed} passed, {failed} failed")

@@ -21,3 +21,7 @@ pub use config::TrainConfig;
 pub use eval::EvalSummary;
 pub use policy::Policy;
 pub use ppo::{PpoConfig, Trainer};
+
+// The crates a notebook needs, reachable through its one `:dep workbench`.
+pub use methods;
+pub use tasks;
