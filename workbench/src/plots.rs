@@ -621,25 +621,12 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::EvalSummary;
 
     fn cell(root: &Path, method: &str, seed: u64, ret: f64, sm: f64, metrics: &str) -> CellResult {
         let dir = root.join("cells/toy").join(method).join(format!("s{seed}"));
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(dir.join(crate::run::METRICS), metrics).unwrap();
-        let eval = EvalSummary {
-            task: "toy".into(),
-            episodes: 1,
-            return_mean: ret,
-            return_std: 0.0,
-            sm_mean: sm,
-            sm_std: 0.0,
-            sm_episodes: 1,
-            median_length: 10,
-            returns: vec![ret],
-            lengths: vec![10],
-        };
-        CellResult { task: "toy".into(), method: method.into(), seed, dir, eval }
+        crate::report::fake_cell("toy", method, seed, ret, sm, dir)
     }
 
     fn metrics(offset: f64) -> String {

@@ -274,6 +274,24 @@ pub fn write(dir: &Path, exclude: &[String]) -> Result<Report> {
     Ok(report)
 }
 
+/// A finished cell with one 10-step evaluation episode, for tests of the report and figures.
+#[cfg(test)]
+pub(crate) fn fake_cell(task: &str, method: &str, seed: u64, ret: f64, sm: f64, dir: PathBuf) -> CellResult {
+    let eval = EvalSummary {
+        task: task.into(),
+        episodes: 1,
+        return_mean: ret,
+        return_std: 0.0,
+        sm_mean: sm,
+        sm_std: 0.0,
+        sm_episodes: 1,
+        median_length: 10,
+        returns: vec![ret],
+        lengths: vec![10],
+    };
+    CellResult { task: task.into(), method: method.into(), seed, dir, eval }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -290,19 +308,7 @@ mod tests {
     }
 
     fn result(task: &str, method: &str, seed: u64, ret: f64, sm: f64) -> CellResult {
-        let eval = EvalSummary {
-            task: task.into(),
-            episodes: 1,
-            return_mean: ret,
-            return_std: 0.0,
-            sm_mean: sm,
-            sm_std: 0.0,
-            sm_episodes: 1,
-            median_length: 10,
-            returns: vec![ret],
-            lengths: vec![10],
-        };
-        CellResult { task: task.into(), method: method.into(), seed, dir: PathBuf::new(), eval }
+        fake_cell(task, method, seed, ret, sm, PathBuf::new())
     }
 
     #[test]
