@@ -63,6 +63,8 @@ pub struct GeomShape {
     pub kind: GeomKind,
     pub size: [f64; 3],
     pub rgba: [f32; 4],
+    /// A height field's terrain: `(nrow, ncol, elevations in [0, 1] row-major)`.
+    pub terrain: Option<(usize, usize, Vec<f32>)>,
 }
 
 /// World-frame poses of every geom at one control step (MuJoCo `geom_xpos` / `geom_xmat`,
@@ -94,7 +96,13 @@ pub fn geom_shapes(model: &MjModel) -> Vec<GeomShape> {
                 Some(c) => *c,
                 None => rgbas[i],
             };
-            GeomShape { name, kind, size, rgba }
+            let terrain =
+                (kind == GeomKind::HeightField).then(|| usize::try_from(dataids[i]).ok()).flatten().map(|h| {
+                    let (nrow, ncol) = (model.hfield_nrow()[h] as usize, model.hfield_ncol()[h] as usize);
+                    let adr = model.hfield_adr()[h] as usize;
+                    (nrow, ncol, model.hfield_data()[adr..adr + nrow * ncol].to_vec())
+                });
+            GeomShape { name, kind, size, rgba, terrain }
         })
         .collect()
 }
@@ -132,15 +140,39 @@ pub(crate) fn shape_archetype(shape: &GeomShape) -> Option<Box<dyn rerun::AsComp
                     .with_fill_mode(FillMode::Solid),
             )
         }
-        GeomKind::HeightField => {
-            // Placeholder: the hfield's bounding box above its base, not the terrain itself.
-            let h = (c / 2.0).max(PLANE_HALF_THICKNESS as f32);
-            Box::new(
-                Boxes3D::from_centers_and_half_sizes([[0.0, 0.0, h]], [[a, b, h]])
-                    .with_colors(col)
-                    .with_fill_mode(FillMode::Solid),
-            )
-        }
+        GeomKind::HeightField => match &shape.terrain {
+            // The terrain as a triangle mesh: MuJoCo spans x ∈ [−a, a], y ∈ [−b, b] over the
+            // grid (row = y, column = x) and scales elevations in [0, 1] by c.
+            Some((nrow, ncol, z)) if *nrow >= 2 && *ncol >= 2 => {
+                let (nrow, ncol) = (*nrow, *ncol);
+                let vertices: Vec<[f32; 3]> = (0..nrow * ncol)
+                    .map(|k| {
+                        let (i, j) = (k / ncol, k % ncol);
+                        let x = (2.0 * j as f32 / (ncol - 1) as f32 - 1.0) * a;
+                        let y = (2.0 * i as f32 / (nrow - 1) as f32 - 1.0) * b;
+                        [x, y, z[k] * c]
+                    })
+                    .collect();
+                let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(2 * (nrow - 1) * (ncol - 1));
+                for i in 0..nrow - 1 {
+                    for j in 0..ncol - 1 {
+                        let v = |r: usize, q: usize| (r * ncol + q) as u32;
+                        triangles.push([v(i, j), v(i, j + 1), v(i + 1, j + 1)]);
+                        triangles.push([v(i, j), v(i + 1, j + 1), v(i + 1, j)]);
+                    }
+                }
+                Box::new(rerun::Mesh3D::new(vertices).with_triangle_indices(triangles).with_albedo_factor(col[0].0))
+            }
+            // No grid data: its bounding box above the base.
+            _ => {
+                let h = (c / 2.0).max(PLANE_HALF_THICKNESS as f32);
+                Box::new(
+                    Boxes3D::from_centers_and_half_sizes([[0.0, 0.0, h]], [[a, b, h]])
+                        .with_colors(col)
+                        .with_fill_mode(FillMode::Solid),
+                )
+            }
+        },
         GeomKind::Capsule => {
             // MuJoCo: centred, half-length b along local z. Rerun: from the origin along +z.
             Box::new(

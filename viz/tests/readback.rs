@@ -319,3 +319,51 @@ fn bad_viewer_url_and_missing_viewer_are_errors() {
         assert!(format!("{err:#}").contains("rerun-sdk==0.36.3"), "{err:#}");
     }
 }
+
+#[test]
+fn a_height_field_is_drawn_as_its_terrain_mesh() {
+    // 3 rows × 4 columns, x ∈ [−1, 1], y ∈ [−2, 2], elevations scaled by 0.5.
+    let xml = r#"<mujoco><asset><hfield name="terrain" nrow="3" ncol="4" size="1 2 0.5 0.1"
+        elevation="0 1 0 1  0.5 0.5 0.5 0.5  1 0 1 0"/></asset>
+        <worldbody><geom name="ground" type="hfield" hfield="terrain"/></worldbody></mujoco>"#;
+    let model = std::sync::Arc::new(MjModel::from_xml_string(xml).unwrap());
+    let shapes = geom_shapes(&model);
+    assert_eq!(shapes[0].kind, GeomKind::HeightField);
+    let (nrow, ncol, z) = shapes[0].terrain.clone().expect("the grid is read from the model");
+    assert_eq!((nrow, ncol, z.len()), (3, 4, 12));
+    let data = MjData::new(model.clone());
+    let frames = vec![geom_frame(&data)];
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hfield.rrd");
+    {
+        let rec = Recorder::to_file(&path, "viz_hfield").unwrap();
+        let (actions, rewards) = (vec![vec![0.0]], vec![0.0]);
+        let spectra: Vec<Vec<f64>> = vec![vec![]];
+        rec.episode(&EpisodeLog {
+            index: 0,
+            control_dt: 0.02,
+            actions: &actions,
+            rewards: &rewards,
+            spectra: &spectra,
+            frequencies_hz: &[],
+            frames: &frames,
+            geoms: &shapes,
+        })
+        .unwrap();
+        rec.flush().unwrap();
+    }
+    let (engine, _) = open(&path);
+    let entity = "/world/episode_0/geom_0_ground";
+    let vertices: Vec<Vec<rerun::components::Position3D>> = rows(&engine, entity, "Mesh3D:vertex_positions", None);
+    let v = &vertices[0];
+    assert_eq!(v.len(), 12);
+    // MuJoCo stores the XML's first row (the +y edge) last: grid row 0 is the −y edge, here
+    // the XML's last row "1 0 1 0"; elevations are scaled by size[2] = 0.5.
+    assert_eq!((v[0].0.x(), v[0].0.y(), v[0].0.z()), (-1.0, -2.0, 0.5), "−x, −y corner");
+    assert_eq!(v[1].0.z(), 0.0);
+    assert_eq!((v[4].0.y(), v[4].0.z()), (0.0, 0.25), "the middle row");
+    assert_eq!((v[11].0.x(), v[11].0.y(), v[11].0.z()), (1.0, 2.0, 0.5), "+x, +y corner: the XML's first row");
+    let triangles: Vec<Vec<rerun::components::TriangleIndices>> =
+        rows(&engine, entity, "Mesh3D:triangle_indices", None);
+    assert_eq!(triangles[0].len(), 2 * 2 * 3, "two triangles per grid cell");
+}
