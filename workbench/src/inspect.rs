@@ -55,8 +55,20 @@ impl Inspector {
         self.rec.training(m.iteration as u64, m.timesteps as u64, &scalars)
     }
 
-    /// Run `episodes` deterministic evaluation episodes with frames and log each one.
+    /// Run `episodes` deterministic evaluation episodes with frames and log each one, numbered
+    /// from `first_index` (a sweep recording numbers the episodes of all its cells in turn).
     pub fn episodes(&self, policy: &Policy, task: &str, seed: u64, episodes: usize) -> Result<EvalSummary> {
+        self.episodes_from(policy, task, seed, episodes, 0)
+    }
+
+    pub fn episodes_from(
+        &self,
+        policy: &Policy,
+        task: &str,
+        seed: u64,
+        episodes: usize,
+        first_index: usize,
+    ) -> Result<EvalSummary> {
         let eps = eval::run_episodes_recorded(policy, task, seed, episodes, true)?;
         let probe = tasks::make(task)?;
         let control_dt = probe.spec().control_dt;
@@ -65,7 +77,7 @@ impl Inspector {
             let spectra = smoothness::spectra(&ep.actions);
             let freqs = smoothness::bin_frequencies(spectra.first().map_or(0, |s| s.len()), 1.0 / control_dt);
             self.rec.episode(&viz::EpisodeLog {
-                index: k,
+                index: first_index + k,
                 control_dt,
                 actions: &ep.actions,
                 rewards: &ep.rewards,
@@ -77,6 +89,29 @@ impl Inspector {
         }
         self.rec.flush()?;
         Ok(eval::summarize(task, &eps))
+    }
+
+    /// A finished cell's training curve from its metrics.csv, as `train/<label>/<metric>`.
+    pub fn training_history(&self, label: &str, metrics_csv: &Path) -> Result<()> {
+        let text = std::fs::read_to_string(metrics_csv)?;
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name);
+        let (Some(it), Some(ts)) = (col("iteration"), col("timesteps")) else {
+            bail!("{} has no iteration/timesteps columns", metrics_csv.display());
+        };
+        for line in lines {
+            let cells: Vec<f64> = line.split(',').map(|c| c.parse::<f64>().unwrap_or(f64::NAN)).collect();
+            let scalars: Vec<(String, f64)> = header
+                .iter()
+                .zip(&cells)
+                .enumerate()
+                .filter(|(j, (_, v))| *j != it && *j != ts && v.is_finite())
+                .map(|(_, (h, v))| (format!("{label}/{h}"), *v))
+                .collect();
+            self.rec.training(cells[it] as u64, cells[ts] as u64, &scalars)?;
+        }
+        Ok(())
     }
 
     pub fn flush(&self) -> Result<()> {

@@ -401,14 +401,16 @@ fn inspect_episodes(ins: &Inspector, dir: &Path, episodes: usize) -> Result<eval
     match *ins {}
 }
 
-/// Log a finished sweep: each cell's training curve, then two episodes of each cell.
+/// Log a finished sweep: each cell's training curve (`train/<task>/<method>/s<seed>/...`), then
+/// two evaluation episodes of each cell, numbered on across cells in report order.
 fn inspect_sweep(ins: &Inspector, out: &Path) -> Result<()> {
     #[cfg(feature = "rerun")]
     {
         let (cells, _) = report::collect(out)?;
-        for c in &cells {
-            eprintln!("logging {} {} s{}", c.task, c.method, c.seed);
-            ins.episodes(&run::load(&c.dir)?.policy, &c.task, c.seed, 2)?;
+        for (i, c) in cells.iter().enumerate() {
+            eprintln!("logging {} {} s{} (episodes {} and {})", c.task, c.method, c.seed, 2 * i, 2 * i + 1);
+            ins.training_history(&format!("{}/{}/s{}", c.task, c.method, c.seed), &c.dir.join(run::METRICS))?;
+            ins.episodes_from(&run::load(&c.dir)?.policy, &c.task, c.seed, 2, 2 * i)?;
         }
         ins.flush()
     }

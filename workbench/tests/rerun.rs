@@ -75,3 +75,27 @@ fn ant_training_and_evaluation_recordings_hold_scalars_shapes_poses_actions_and_
     let sm = workbench::smoothness::smoothness_of_spectrum(&expected);
     assert!(sm.is_finite() && sm > 0.0);
 }
+
+#[test]
+fn a_sweep_recording_holds_every_cells_curve_and_episodes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep.toml");
+    std::fs::write(
+        &sweep,
+        "methods = [\"vanilla\", \"local_sn\"]\ntasks = [\"pendulum\"]\nseeds = [0]\neval_episodes = 2\nset = [\"ppo.n_steps=256\"]\n[budgets]\npendulum = 512\n",
+    )
+    .unwrap();
+    let (out, rrd) = (tmp.path().join("sweep"), tmp.path().join("sweep.rrd"));
+    wb(&["bench", "--sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--rrd", rrd.to_str().unwrap()]);
+    let (engine, _) = open(&rrd);
+    let paths = entities(&engine);
+    for cell in ["pendulum/vanilla/s0", "pendulum/local_sn/s0"] {
+        let loss = format!("/train/{cell}/loss");
+        assert!(paths.contains(&loss), "{loss} missing");
+        assert_eq!(num_rows(&engine, &loss, "iteration"), 2, "{cell}: one row per iteration of its metrics.csv");
+    }
+    assert!(paths.iter().any(|p| p.as_str() == "/train/pendulum/local_sn/s0/sn_sigma"));
+    for k in 0..4 {
+        assert_eq!(num_rows(&engine, &format!("/eval/episode_{k}/actions/dim_0"), "step"), 200, "episode {k}");
+    }
+}
