@@ -301,9 +301,9 @@ fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path) -> Result<String
     let summary: crate::EvalSummary =
         serde_json::from_str(&std::fs::read_to_string(final_dir.join(crate::run::EVAL))?)?;
     Ok(format!(
-        "return {:.2}  Sm {:.5}  ({:.0} s)",
+        "return {:.2}  Sm {}  ({:.0} s)",
         summary.return_mean,
-        summary.sm_mean,
+        crate::display::sig(summary.sm_mean, 4),
         started.elapsed().as_secs_f64()
     ))
 }
@@ -466,7 +466,15 @@ mod tests {
         assert_eq!(q.budget("pendulum"), 150_000);
         let p = preset("paper").unwrap();
         assert_eq!(p.seeds.len(), 9);
-        assert!(p.tasks.contains(&"ant".to_string()) && p.budget("ant") == 400_000);
+        assert_eq!(p.eval_episodes, 1000, "the paper's 1000 evaluation episodes per seed");
+        // Every task the workbench hosts, at the paper's budget for it.
+        let hosted: Vec<&str> = tasks::registry().iter().map(|t| t.name).collect();
+        assert_eq!(p.tasks, hosted);
+        for t in tasks::registry() {
+            assert_eq!(p.budget(t.name), t.paper_steps, "{}", t.name);
+        }
+        assert!(p.budget("ant") == 400_000 && p.budget("pendulum") == 150_000);
+        assert_eq!(p.methods, PAPER_METHODS.map(String::from).to_vec());
         assert!(preset("fast").is_err());
     }
 }

@@ -16,6 +16,16 @@ pub fn show_markdown(text: &str) {
     println!("EVCXR_BEGIN_CONTENT text/markdown\n{text}\nEVCXR_END_CONTENT");
 }
 
+/// `x` with `digits` significant figures (Sm spans 1e-5 to 10 across conventions and tasks,
+/// so a fixed number of decimals loses the small ones).
+pub fn sig(x: f64, digits: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let decimals = (digits as i64 - 1 - x.abs().log10().floor() as i64).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
 /// Standard base64 with padding (RFC 4648), enough for inline images.
 pub fn base64(data: &[u8]) -> String {
     const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -36,6 +46,14 @@ pub fn base64(data: &[u8]) -> String {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn sig_keeps_significant_figures() {
+        assert_eq!(super::sig(0.000123456, 3), "0.000123");
+        assert_eq!(super::sig(0.7734, 3), "0.773");
+        assert_eq!(super::sig(1234.5, 3), "1234");
+        assert_eq!(super::sig(0.0, 3), "0");
+    }
+
     #[test]
     fn base64_matches_rfc4648_vectors() {
         for (input, want) in [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foobar", "Zm9vYmFy")] {

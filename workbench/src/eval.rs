@@ -1,9 +1,10 @@
 //! Deterministic evaluation: K episodes with the policy mean (clipped to the action bounds),
-//! on seeds disjoint from training, measuring cumulative return and Sm.
+//! on seeds disjoint from training, measuring cumulative return and Sm in both conventions
+//! (the paper's scale as `sm_mean`, the CAPS code's as `sm_caps_mean`; see [`smoothness`]).
 
 use crate::policy::Policy;
 use crate::seeds;
-use crate::smoothness::{self, Trajectory};
+use crate::smoothness::{Convention, Trajectory};
 use anyhow::Result;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -14,7 +15,8 @@ use tasks::Task;
 pub struct Episode {
     pub seed: u64,
     pub ret: f64,
-    /// Applied actions scaled to [-1, 1] (the signal Sm is defined on), one row per step.
+    /// Applied actions in the environment's units (the policy mean clipped to the action
+    /// bounds), one row per step: the paper convention's signal.
     pub actions: Trajectory,
     pub rewards: Vec<f64>,
     /// Geom poses after each step (only when recorded, and only for MuJoCo tasks).
@@ -28,13 +30,36 @@ pub struct EvalSummary {
     pub episodes: usize,
     pub return_mean: f64,
     pub return_std: f64,
+    /// Sm on the seed paper's scale ([`Convention::Paper`]): mean and sd over episodes.
     pub sm_mean: f64,
     pub sm_std: f64,
-    /// Episodes at least the median length, which enter Sm (truncated to it).
+    /// Episodes that enter `sm_mean` (every episode of at least 2 steps, at its own length).
     pub sm_episodes: usize,
+    /// Sm on the CAPS code's scale ([`Convention::Caps`]).
+    #[serde(default = "nan")]
+    pub sm_caps_mean: f64,
+    #[serde(default = "nan")]
+    pub sm_caps_std: f64,
+    /// Episodes at least the median length, which enter `sm_caps_mean` (truncated to it).
+    #[serde(default)]
+    pub sm_caps_episodes: usize,
     pub median_length: usize,
     pub returns: Vec<f64>,
     pub lengths: Vec<usize>,
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+impl EvalSummary {
+    /// Sm mean and sd in `convention`.
+    pub fn sm(&self, convention: Convention) -> (f64, f64) {
+        match convention {
+            Convention::Paper => (self.sm_mean, self.sm_std),
+            Convention::Caps => (self.sm_caps_mean, self.sm_caps_std),
+        }
+    }
 }
 
 /// Mean and population standard deviation (numpy's default).
@@ -98,7 +123,7 @@ pub fn run_episodes_recorded(
                         let r = t.step(act, o);
                         ep.ret += r.reward;
                         ep.rewards.push(r.reward);
-                        ep.actions.push(spec.action.to_unit(act));
+                        ep.actions.push(act.iter().map(|v| *v as f64).collect());
                         if let Some(data) = t.physics().filter(|_| record_frames) {
                             ep.frames.push(tasks::mujoco_env::geom_poses(data));
                         }
@@ -111,14 +136,19 @@ pub fn run_episodes_recorded(
     Ok(out)
 }
 
-/// Summarise episodes: return over all of them, Sm over those at least the median length.
-pub fn summarize(task: &str, episodes: &[Episode]) -> EvalSummary {
+/// Summarise episodes: return over all of them, Sm in both conventions (`action` gives the
+/// bounds the caps convention rescales by).
+pub fn summarize(task: &str, episodes: &[Episode], action: &tasks::BoxSpace) -> EvalSummary {
     let returns: Vec<f64> = episodes.iter().map(|e| e.ret).collect();
     let lengths: Vec<usize> = episodes.iter().map(|e| e.actions.len()).collect();
-    let trajectories: Vec<Trajectory> = episodes.iter().map(|e| e.actions.clone()).collect();
-    let (sm, median_length) = smoothness::episode_smoothness(&trajectories);
+    let paper: Vec<Trajectory> = episodes.iter().map(|e| e.actions.clone()).collect();
+    let unit: Vec<Trajectory> =
+        episodes.iter().map(|e| convention_actions(&e.actions, action, Convention::Caps)).collect();
+    let (sm, median_length) = Convention::Paper.episode_smoothness(&paper);
+    let (sm_caps, _) = Convention::Caps.episode_smoothness(&unit);
     let (return_mean, return_std) = mean_std(&returns);
     let (sm_mean, sm_std) = mean_std(&sm);
+    let (sm_caps_mean, sm_caps_std) = mean_std(&sm_caps);
     EvalSummary {
         task: task.to_string(),
         episodes: episodes.len(),
@@ -127,12 +157,21 @@ pub fn summarize(task: &str, episodes: &[Episode]) -> EvalSummary {
         sm_mean,
         sm_std,
         sm_episodes: sm.len(),
+        sm_caps_mean,
+        sm_caps_std,
+        sm_caps_episodes: sm_caps.len(),
         median_length,
         returns,
         lengths,
     }
 }
 
+/// An episode's env-unit actions in `convention`'s units.
+pub fn convention_actions(actions: &Trajectory, action: &tasks::BoxSpace, convention: Convention) -> Trajectory {
+    actions.iter().map(|row| convention.signal(row, &action.low, &action.high)).collect()
+}
+
 pub fn evaluate(policy: &Policy, task: &str, seed: u64, episodes: usize) -> Result<EvalSummary> {
-    Ok(summarize(task, &run_episodes(policy, task, seed, episodes)?))
+    let action = tasks::make(task)?.spec().action.clone();
+    Ok(summarize(task, &run_episodes(policy, task, seed, episodes)?, &action))
 }

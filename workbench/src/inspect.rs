@@ -1,11 +1,12 @@
 //! Streams to the rerun viewer (`--rerun`) or a recording (`--rrd FILE`): per-iteration training
-//! scalars, and per evaluation episode the actions, their FFT spectra (the ones Sm is computed
-//! from) and the 3D rollout of every MuJoCo geom. Built with the `rerun` feature (default).
+//! scalars, and per evaluation episode the actions (env units), their FFT spectra (the ones Sm is
+//! computed from, in the chosen Sm convention) and the 3D rollout of every MuJoCo geom. Built
+//! with the `rerun` feature (default).
 
 use crate::eval::{self, EvalSummary};
 use crate::policy::Policy;
 use crate::ppo::IterationMetrics;
-use crate::smoothness;
+use crate::smoothness::Convention;
 use anyhow::{Result, bail};
 use std::path::Path;
 
@@ -26,6 +27,8 @@ impl Target {
 
 pub struct Inspector {
     rec: viz::Recorder,
+    /// Which Sm scale the logged spectra use (the paper's by default).
+    pub convention: Convention,
 }
 
 impl Inspector {
@@ -37,7 +40,7 @@ impl Inspector {
             (None, true) => viz::Recorder::spawn(app)?,
             (Some(_), true) => bail!("give either --rerun or --rrd FILE, not both"),
         };
-        Ok(Some(Self { rec }))
+        Ok(Some(Self { rec, convention: Convention::default() }))
     }
 
     /// Every numeric metric of an iteration as `train/<name>`.
@@ -72,10 +75,12 @@ impl Inspector {
         let eps = eval::run_episodes_recorded(policy, task, seed, episodes, true)?;
         let probe = tasks::make(task)?;
         let control_dt = probe.spec().control_dt;
+        let action_space = probe.spec().action.clone();
         let geoms = probe.physics().map(|d| viz::geom_shapes(d.model())).unwrap_or_default();
         for (k, ep) in eps.iter().enumerate() {
-            let spectra = smoothness::spectra(&ep.actions);
-            let freqs = smoothness::bin_frequencies(spectra.first().map_or(0, |s| s.len()), 1.0 / control_dt);
+            let signal = eval::convention_actions(&ep.actions, &action_space, self.convention);
+            let spectra = self.convention.spectra(&signal);
+            let freqs = crate::smoothness::bin_frequencies(spectra.first().map_or(0, |s| s.len()), 1.0 / control_dt);
             self.rec.episode(&viz::EpisodeLog {
                 index: first_index + k,
                 control_dt,
@@ -88,7 +93,7 @@ impl Inspector {
             })?;
         }
         self.rec.flush()?;
-        Ok(eval::summarize(task, &eps))
+        Ok(eval::summarize(task, &eps, &action_space))
     }
 
     /// A finished cell's training curve from its metrics.csv, as `train/<label>/<metric>`.

@@ -3,7 +3,8 @@
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
-use workbench::{bench, config::TrainConfig, csvio, eval, perf, ppo::PpoConfig, report, run, smoothness};
+use workbench::smoothness::{self, Convention};
+use workbench::{bench, config::TrainConfig, csvio, display, eval, perf, ppo::PpoConfig, report, run};
 
 #[derive(Parser)]
 #[command(
@@ -67,9 +68,13 @@ enum Command {
         /// Number of evaluation episodes.
         #[arg(long, default_value_t = 10)]
         episodes: usize,
-        /// Print JSON (keys return_mean, return_std, sm_mean, sm_std, ...).
+        /// Print JSON with full precision (return_mean, return_std, sm_mean, sm_std on the paper's
+        /// scale, sm_caps_mean, sm_caps_std on the CAPS code's, ...).
         #[arg(long)]
         json: bool,
+        /// Sm scale: paper (|FFT| of env-unit actions per episode, the seed paper's numbers) or caps (2/N·|FFT| on [-1, 1], the CAPS code's).
+        #[arg(long, value_enum, default_value_t = Convention::Paper)]
+        sm_convention: Convention,
         #[command(flatten)]
         inspect: InspectArgs,
     },
@@ -82,11 +87,13 @@ enum Command {
         #[command(flatten)]
         inspect: InspectArgs,
     },
-    /// Sm of a logged action trajectory: a CSV with a header row and one column per action dimension.
+    /// Sm of a logged action trajectory (one episode): a CSV with a header row and one column per
+    /// action dimension, in the environment's units.
     Smoothness {
         #[arg(long)]
         csv: PathBuf,
-        /// Lower action bound(s) used to scale onto [-1, 1]: one value, or one per column, comma-separated.
+        /// Lower action bound(s): the paper convention clips to them, the caps convention maps
+        /// [low, high] onto [-1, 1]. One value, or one per column, comma-separated.
         #[arg(long, default_value = "-1", allow_hyphen_values = true)]
         low: String,
         /// Upper action bound(s), as --low.
@@ -95,6 +102,12 @@ enum Command {
         /// Sampling rate in Hz (only labels frequencies; Sm itself does not depend on it).
         #[arg(long, default_value_t = 1.0)]
         rate: f64,
+        /// Print JSON with full precision: Sm in both conventions, per dimension and overall.
+        #[arg(long)]
+        json: bool,
+        /// Sm scale: paper (|FFT| of env-unit actions per episode, the seed paper's numbers) or caps (2/N·|FFT| on [-1, 1], the CAPS code's).
+        #[arg(long, value_enum, default_value_t = Convention::Paper)]
+        sm_convention: Convention,
     },
     /// Replay an action CSV from reset(seed) and write the observations, rewards and flags.
     Rollout {
@@ -155,15 +168,26 @@ enum Command {
         /// With --backend slurm: an extra sbatch argument (repeatable), e.g. --sbatch-arg=--partition=cpu.
         #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
         sbatch_args: Vec<String>,
+        /// Sm scale: paper (|FFT| of env-unit actions per episode, the seed paper's numbers) or caps (2/N·|FFT| on [-1, 1], the CAPS code's).
+        #[arg(long, value_enum, default_value_t = Convention::Paper)]
+        sm_convention: Convention,
         #[command(flatten)]
         inspect: InspectArgs,
     },
-    /// Write the results table (report.md, results.csv, results.json) of a sweep directory.
+    /// Write the results table (report.md, results.csv, results.json, plots/) of one or more sweep directories.
     Report {
-        dir: PathBuf,
+        /// Sweep directories; their cells are reported together.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write the report (default: the sweep directory, when there is one).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Tasks left out of the headline figures (comma-separated), as the paper leaves out Ant and Lunar.
         #[arg(long, value_delimiter = ',')]
         exclude: Vec<String>,
+        /// Sm scale: paper (|FFT| of env-unit actions per episode, the seed paper's numbers) or caps (2/N·|FFT| on [-1, 1], the CAPS code's).
+        #[arg(long, value_enum, default_value_t = Convention::Paper)]
+        sm_convention: Convention,
     },
     /// One sweep cell (used by `bench`): train a config into --out, which appears only when complete.
     #[command(hide = true)]
@@ -197,7 +221,7 @@ fn real_main() -> Result<()> {
                 bail!("--rerun/--rrd are not available with --resume; use `workbench view` on the finished run");
             }
             let summary = run::resume(&dir, true)?;
-            print_summary(&summary, false);
+            print_summary(&summary, false, Convention::Paper);
         }
         Command::Train { task, method, seed, steps, out, config, set, episodes, resume: None, inspect } => {
             let out = out.context("--out is required")?;
@@ -228,10 +252,10 @@ fn real_main() -> Result<()> {
                     summary
                 }
             };
-            print_summary(&summary, false);
+            print_summary(&summary, false, Convention::Paper);
             eprintln!("run written to {}", out.display());
         }
-        Command::Eval { dir, episodes, json, inspect } => {
+        Command::Eval { dir, episodes, json, sm_convention, inspect } => {
             if episodes == 0 {
                 bail!("--episodes must be at least 1");
             }
@@ -240,9 +264,12 @@ fn real_main() -> Result<()> {
                     let loaded = run::load(&dir)?;
                     eval::evaluate(&loaded.policy, &loaded.config.task, loaded.config.seed, episodes)?
                 }
-                Some(ins) => inspect_episodes(&ins, &dir, episodes)?,
+                Some(mut ins) => {
+                    set_convention(&mut ins, sm_convention);
+                    inspect_episodes(&ins, &dir, episodes)?
+                }
             };
-            print_summary(&summary, json);
+            print_summary(&summary, json, sm_convention);
         }
         Command::View { dir, episodes, inspect } => {
             if episodes == 0 {
@@ -251,9 +278,11 @@ fn real_main() -> Result<()> {
             let target = if inspect.rrd.is_none() { InspectArgs { rerun: true, rrd: None } } else { inspect };
             let ins = open_inspector(&target, "workbench-view")?.expect("a target is set");
             let summary = inspect_episodes(&ins, &dir, episodes)?;
-            print_summary(&summary, false);
+            print_summary(&summary, false, Convention::Paper);
         }
-        Command::Smoothness { csv, low, high, rate } => smoothness_cmd(&csv, &low, &high, rate)?,
+        Command::Smoothness { csv, low, high, rate, json, sm_convention } => {
+            smoothness_cmd(&csv, (&low, &high), rate, json, sm_convention)?
+        }
         Command::Rollout { task, seed, actions, out } => rollout_cmd(&task, seed, &actions, &out)?,
         Command::Perf { task, iterations, n_envs, update_cost } => {
             let cfg = PpoConfig { n_envs, ..PpoConfig::default() };
@@ -267,8 +296,11 @@ fn real_main() -> Result<()> {
             }
         }
         Command::Methods { family } => methods_cmd(&family)?,
-        Command::Bench { preset, sweep, out, jobs, exclude, backend, wait, sbatch_args, inspect } => {
-            let inspector = open_inspector(&inspect, "workbench-bench")?;
+        Command::Bench { preset, sweep, out, jobs, exclude, backend, wait, sbatch_args, sm_convention, inspect } => {
+            let mut inspector = open_inspector(&inspect, "workbench-bench")?;
+            if let Some(ins) = &mut inspector {
+                set_convention(ins, sm_convention);
+            }
             let sweep = match (preset, sweep) {
                 (Some(p), None) => bench::preset(&p)?,
                 (None, Some(f)) => bench::Sweep::from_file(&f)?,
@@ -282,7 +314,7 @@ fn real_main() -> Result<()> {
                     Some(id) => eprintln!("submitted job array {id}: {} cells ({})", sub.cells, sub.script.display()),
                 }
                 if wait || sub.job_id.is_none() {
-                    let rep = report::write(&out, &exclude)?;
+                    let rep = report::write(&out, &exclude, sm_convention)?;
                     println!("{}", rep.markdown());
                     let unfinished = sweep.cells().iter().filter(|c| !bench::is_complete(&c.dir(&out))).count();
                     if unfinished > 0 {
@@ -309,7 +341,7 @@ fn real_main() -> Result<()> {
             for (cell, e) in &outcome.failed {
                 eprintln!("  failed: {}: {e}", cell.label());
             }
-            let rep = report::write(&out, &exclude)?;
+            let rep = report::write(&out, &exclude, sm_convention)?;
             println!("{}", rep.markdown());
             if let Some(ins) = &inspector {
                 inspect_sweep(ins, &out)?;
@@ -318,10 +350,15 @@ fn real_main() -> Result<()> {
                 bail!("{} cells failed; rerun the same command to retry them", outcome.failed.len());
             }
         }
-        Command::Report { dir, exclude } => {
-            let rep = report::write(&dir, &exclude)?;
+        Command::Report { dirs, out, exclude, sm_convention } => {
+            let out = match (out, dirs.as_slice()) {
+                (Some(o), _) => o,
+                (None, [one]) => one.clone(),
+                (None, _) => bail!("several sweep directories: say where the report goes with --out DIR"),
+            };
+            let rep = report::write_from(&dirs, &out, &exclude, sm_convention)?;
             println!("{}", rep.markdown());
-            eprintln!("wrote report.md, results.csv, results.json in {}", dir.display());
+            eprintln!("wrote report.md, results.csv, results.json and plots/ in {}", out.display());
         }
         Command::Cell { config, out } => {
             let text = std::fs::read_to_string(&config).with_context(|| format!("cannot read {}", config.display()))?;
@@ -352,6 +389,15 @@ fn real_main() -> Result<()> {
 type Inspector = workbench::inspect::Inspector;
 #[cfg(not(feature = "rerun"))]
 type Inspector = std::convert::Infallible;
+
+#[cfg(feature = "rerun")]
+fn set_convention(ins: &mut Inspector, convention: Convention) {
+    ins.convention = convention;
+}
+#[cfg(not(feature = "rerun"))]
+fn set_convention(ins: &mut Inspector, _: Convention) {
+    match *ins {}
+}
 
 fn open_inspector(args: &InspectArgs, app: &str) -> Result<Option<Inspector>> {
     #[cfg(feature = "rerun")]
@@ -451,16 +497,18 @@ fn methods_cmd(family: &str) -> Result<()> {
     Ok(())
 }
 
-fn print_summary(s: &eval::EvalSummary, json: bool) {
+fn print_summary(s: &eval::EvalSummary, json: bool, convention: Convention) {
     if json {
         println!("{}", serde_json::to_string_pretty(s).expect("summary serialises"));
     } else {
-        println!(
-            "task {}  episodes {}  (Sm over {} episodes of length {})",
-            s.task, s.episodes, s.sm_episodes, s.median_length
-        );
+        let (sm, sd) = s.sm(convention);
+        let counted = match convention {
+            Convention::Paper => format!("Sm over {} episodes, each at its own length", s.sm_episodes),
+            Convention::Caps => format!("Sm over {} episodes cut to length {}", s.sm_caps_episodes, s.median_length),
+        };
+        println!("task {}  episodes {}  ({counted})", s.task, s.episodes);
         println!("return {:.3} ± {:.3}", s.return_mean, s.return_std);
-        println!("Sm     {:.5} ± {:.5}", s.sm_mean, s.sm_std);
+        println!("Sm     {} ± {}  ({} convention)", display::sig(sm, 4), display::sig(sd, 3), convention.name());
     }
 }
 
@@ -477,7 +525,7 @@ fn bounds(text: &str, dims: usize, flag: &str) -> Result<Vec<f64>> {
     }
 }
 
-fn smoothness_cmd(csv: &Path, low: &str, high: &str, rate: f64) -> Result<()> {
+fn smoothness_cmd(csv: &Path, (low, high): (&str, &str), rate: f64, json: bool, convention: Convention) -> Result<()> {
     if !(rate > 0.0 && rate.is_finite()) {
         bail!("--rate must be a positive number of Hz");
     }
@@ -490,20 +538,45 @@ fn smoothness_cmd(csv: &Path, low: &str, high: &str, rate: f64) -> Result<()> {
     if table.rows.len() < 4 {
         bail!("{}: {} rows is too short for a spectrum (need at least 4)", csv.display(), table.rows.len());
     }
-    let unit: smoothness::Trajectory = table
-        .rows
-        .iter()
-        .map(|r| r.iter().enumerate().map(|(j, v)| 2.0 * (v - low[j]) / (high[j] - low[j]) - 1.0).collect())
-        .collect();
-    let spectra = smoothness::spectra(&unit);
+    let (lo32, hi32): (Vec<f32>, Vec<f32>) =
+        (low.iter().map(|v| *v as f32).collect(), high.iter().map(|v| *v as f32).collect());
+    // Actions outside the bounds are clipped, as evaluation clips the policy mean.
+    let applied: smoothness::Trajectory =
+        table.rows.iter().map(|r| r.iter().enumerate().map(|(j, v)| v.clamp(low[j], high[j])).collect()).collect();
+    let signal =
+        |c: Convention| -> smoothness::Trajectory { applied.iter().map(|row| c.signal(row, &lo32, &hi32)).collect() };
+    let per_dim = |c: Convention| -> Vec<f64> {
+        c.spectra(&signal(c)).iter().map(|s| smoothness::smoothness_of_spectrum(s)).collect()
+    };
+    if json {
+        let entry = |c: Convention| {
+            let d = per_dim(c);
+            serde_json::json!({ "sm": d.iter().sum::<f64>() / d.len() as f64, "per_dimension": d })
+        };
+        let out = serde_json::json!({
+            "steps": applied.len(),
+            "dimensions": table.header,
+            "paper": entry(Convention::Paper),
+            "caps": entry(Convention::Caps),
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    let spectra = convention.spectra(&signal(convention));
     let freqs = smoothness::bin_frequencies(spectra[0].len(), rate);
-    println!("{} steps, {} dimensions, rate {rate} Hz", unit.len(), dims);
+    println!("{} steps, {} dimensions, rate {rate} Hz, {} convention", applied.len(), dims, convention.name());
     for (j, spec) in spectra.iter().enumerate() {
         let sm = smoothness::smoothness_of_spectrum(spec);
         let peak = (1..spec.len()).max_by(|a, b| spec[*a].total_cmp(&spec[*b])).unwrap_or(0);
-        println!("{:<12} Sm {:.6}  peak {:.3} Hz (amplitude {:.4})", table.header[j], sm, freqs[peak], spec[peak]);
+        println!(
+            "{:<12} Sm {}  peak {:.3} Hz (amplitude {})",
+            table.header[j],
+            display::sig(sm, 6),
+            freqs[peak],
+            display::sig(spec[peak], 4)
+        );
     }
-    println!("Sm {:.6}", smoothness::smoothness(&unit));
+    println!("Sm {}", display::sig(convention.smoothness(&signal(convention)), 6));
     Ok(())
 }
 

@@ -7,6 +7,7 @@
 //! are written (their text is rendered by the viewer) and a warning is printed once.
 
 use crate::report::{CellResult, Report, Row, Stat};
+use crate::smoothness::Convention;
 use anyhow::{Context, Result, bail};
 use plotters::chart::MeshStyle;
 use plotters::coord::Shift;
@@ -40,8 +41,9 @@ const PALETTE: [RGBColor; 12] = [
 
 /// Write every figure for every task into `dir/plots/` and return the files written.
 ///
-/// Per task: `curves_<task>`, `scatter_<task>`, `bars_sm_<task>`, `bars_return_<task>` and
-/// `spectrum_<task>`, each as `.png` and `.svg` (SVG only when the font file is missing).
+/// Per task: `curves_<task>`, `scatter_<task>`, `bars_sm_<task>`, `bars_return_<task>`,
+/// `spectrum_<task>` and, where the paper has the task, `paper_<task>` (ours beside the
+/// paper's), each as `.png` and `.svg` (SVG only when the font file is missing).
 /// A cell whose metrics or model cannot be read is left out of its figure with a warning.
 pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Vec<PathBuf>> {
     let out = dir.join("plots");
@@ -61,14 +63,16 @@ pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Ve
         };
         let both = rows_with(&|r| r.sm.mean.is_finite() && r.ret.mean.is_finite());
         let (sm, ret) = (rows_with(&|r| r.sm.mean.is_finite()), rows_with(&|r| r.ret.mean.is_finite()));
+        let with_paper = rows_with(&|r| r.paper.is_some() && r.ret.mean.is_finite());
         let curves = training_curves(task, cells);
-        let spectra = representative_spectra(task, cells);
+        let spectra = representative_spectra(task, cells, report.sm_convention);
         let figures = [
             (format!("curves_{task}"), Figure::Curves(&curves), !curves.is_empty()),
             (format!("scatter_{task}"), Figure::Scatter(&both), !both.is_empty()),
             (format!("bars_sm_{task}"), Figure::Bars(&sm, Metric::Sm), !sm.is_empty()),
             (format!("bars_return_{task}"), Figure::Bars(&ret, Metric::Return), !ret.is_empty()),
             (format!("spectrum_{task}"), Figure::Spectrum(&spectra), !spectra.is_empty()),
+            (format!("paper_{task}"), Figure::Paper(&with_paper), !with_paper.is_empty()),
         ];
         for (name, figure, has_data) in &figures {
             if *has_data {
@@ -133,6 +137,7 @@ enum Figure<'a> {
     Scatter(&'a [&'a Row]),
     Bars(&'a [&'a Row], Metric),
     Spectrum(&'a [Spectrum]),
+    Paper(&'a [&'a Row]),
 }
 
 #[derive(Clone, Copy)]
@@ -167,6 +172,7 @@ impl Figure<'_> {
             Figure::Scatter(rows) => draw_scatter(&root, task, rows, theme)?,
             Figure::Bars(rows, metric) => draw_bars(&root, task, rows, *metric, theme)?,
             Figure::Spectrum(spectra) => draw_spectrum(&root, task, spectra, theme)?,
+            Figure::Paper(rows) => draw_against_paper(&root, task, rows, theme)?,
         }
         root.present()?;
         Ok(())
@@ -514,6 +520,89 @@ where
     Ok(())
 }
 
+// ---- ours against the paper ----
+
+/// A bar of ours (mean, sd) and, where the paper has it, the paper's (mean, sd).
+type Paired = (f64, f64, Option<(f64, f64)>);
+
+/// Two panels, return and Sm / Vanilla, with each method's bar beside the paper's (lighter),
+/// whiskers ±1 sd (for the ratio, the Sm sd over Vanilla's mean Sm).
+fn draw_against_paper<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    task: &str,
+    rows: &[&Row],
+    theme: &Theme,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let legend = vec![("ours".to_string(), RGBColor(60, 60, 60)), ("paper".to_string(), RGBColor(190, 190, 190))];
+    let title = format!("{task}: ours (dark) beside the paper's 9 seeds (light); whiskers = ±1 sd");
+    let area = frame(root, &title, &legend, theme)?;
+    let (left, right) = area.split_horizontally(area.dim_in_pixel().0 / 2);
+    let ratio = |mean: f64, sd: f64, r: Option<f64>| r.map(|r| (r, sd * r / mean));
+    let returns: Vec<Paired> =
+        rows.iter().map(|r| (r.ret.mean, r.ret.sd, r.paper.map(|p| (p.return_mean, p.return_sd)))).collect();
+    let sm: Vec<Paired> = rows
+        .iter()
+        .map(|r| {
+            let ours = ratio(r.sm.mean, r.sm.sd, r.sm_ratio).unwrap_or((f64::NAN, f64::NAN));
+            let theirs = r.paper.and_then(|p| ratio(p.sm_mean, p.sm_sd, r.paper_sm_ratio));
+            (ours.0, ours.1, theirs)
+        })
+        .collect();
+    paired_bars(&left, rows, &returns, "evaluation return", theme)?;
+    paired_bars(&right, rows, &sm, "Sm / Vanilla's Sm (lower = smoother)", theme)?;
+    Ok(())
+}
+
+/// Horizontal bar pairs per row: ours (method colour) above the paper's (its lighter tint).
+fn paired_bars<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    rows: &[&Row],
+    values: &[Paired],
+    axis: &str,
+    theme: &Theme,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let n = rows.len();
+    let fin = |v: f64| if v.is_finite() { v } else { 0.0 };
+    let (lo, hi) = bounds(values.iter().flat_map(|(m, sd, p)| {
+        let (pm, psd) = p.unwrap_or((0.0, 0.0));
+        [m - fin(*sd), m + fin(*sd), pm - psd, pm + psd, 0.0]
+    }));
+    let longest = rows.iter().map(|r| r.method.chars().count()).max().unwrap_or(0);
+    let x = padded(lo, hi);
+    let fx = tick_format(x.start, x.end);
+    let mut chart = linear_chart(area, x, -0.5..n as f64 - 0.5, (longest * 8 + 30) as u32)?;
+    let slot = |i: usize| (n - 1 - i) as f64;
+    let name = |y: &f64| {
+        let i = y.round();
+        let hit = (y - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n;
+        if hit { rows[n - 1 - i as usize].method.clone() } else { String::new() }
+    };
+    styled(&mut chart.configure_mesh(), axis, "", theme)
+        .disable_y_mesh()
+        .y_labels(n)
+        .y_label_formatter(&name)
+        .x_label_formatter(&fx)
+        .draw()?;
+    for (i, (r, (mean, sd, paper))) in rows.iter().zip(values).enumerate() {
+        let (colour, y) = (theme.colour(&r.method), slot(i));
+        if mean.is_finite() {
+            chart.draw_series([Rectangle::new([(0.0, y + 0.02), (*mean, y + 0.38)], colour.mix(0.9).filled())])?;
+            error_bars(&mut chart, (*mean, y + 0.2), (*sd, 0.0), BLACK)?;
+        }
+        if let Some((pm, psd)) = paper {
+            chart.draw_series([Rectangle::new([(0.0, y - 0.38), (*pm, y - 0.02)], colour.mix(0.35).filled())])?;
+            error_bars(&mut chart, (*pm, y - 0.2), (*psd, 0.0), RGBColor(110, 110, 110))?;
+        }
+    }
+    Ok(())
+}
+
 // ---- action spectra ----
 
 /// The seed-averaged-over-dimensions amplitude spectrum of one evaluation episode.
@@ -526,7 +615,7 @@ struct Spectrum {
 
 /// Per method, the spectrum of one deterministic evaluation episode of the seed whose
 /// evaluation return is nearest the method's median over seeds.
-fn representative_spectra(task: &str, cells: &[CellResult]) -> Vec<Spectrum> {
+fn representative_spectra(task: &str, cells: &[CellResult], convention: Convention) -> Vec<Spectrum> {
     let groups = by_method(task, cells);
     if groups.is_empty() {
         return Vec::new();
@@ -542,7 +631,7 @@ fn representative_spectra(task: &str, cells: &[CellResult]) -> Vec<Spectrum> {
         .into_iter()
         .filter_map(|(method, cs)| {
             let cell = representative(&cs)?;
-            episode_spectrum(cell, rate_hz)
+            episode_spectrum(cell, rate_hz, convention)
                 .map_err(|e| eprintln!("warning: spectrum of {task}/{method}/s{} left out: {e:#}", cell.seed))
                 .ok()
         })
@@ -562,11 +651,12 @@ fn representative<'a>(cells: &[&'a CellResult]) -> Option<&'a CellResult> {
     cells.iter().copied().min_by(|a, b| distance(a).total_cmp(&distance(b)).then(a.seed.cmp(&b.seed)))
 }
 
-fn episode_spectrum(cell: &CellResult, rate_hz: f64) -> Result<Spectrum> {
+fn episode_spectrum(cell: &CellResult, rate_hz: f64, convention: Convention) -> Result<Spectrum> {
     let loaded = crate::run::load(&cell.dir)?;
     let episodes = crate::eval::run_episodes(&loaded.policy, &loaded.config.task, loaded.config.seed, 1)?;
     let Some(episode) = episodes.first() else { bail!("the evaluation produced no episode") };
-    let per_dim = crate::smoothness::spectra(&episode.actions);
+    let action = tasks::make(&loaded.config.task)?.spec().action.clone();
+    let per_dim = convention.spectra(&crate::eval::convention_actions(&episode.actions, &action, convention));
     let bins = per_dim.first().map_or(0, Vec::len);
     if bins == 0 {
         bail!("the episode is too short for a spectrum ({} steps)", episode.actions.len());
@@ -677,7 +767,7 @@ mod tests {
                 cells.push(cell(tmp.path(), method, seed, ret, sm, &metrics(5.0 * seed as f64)));
             }
         }
-        let report = crate::report::build(&cells, vec![], &[]);
+        let report = crate::report::build(&cells, vec![], &[], Convention::Paper);
         // "toy" is no registered task, so the spectrum is left out with a warning.
         let paths = write_all(tmp.path(), &report, &cells).unwrap();
         let names: Vec<String> = paths.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
@@ -686,7 +776,43 @@ mod tests {
             assert_eq!(names.contains(&format!("{stem}.png")), font_registered(), "{names:?}");
         }
         assert!(paths.iter().all(|p| p.starts_with(tmp.path().join("plots"))));
+        assert!(!names.iter().any(|n| n.starts_with("paper_")), "the paper has no 'toy' task: {names:?}");
         check(&paths);
+    }
+
+    #[test]
+    fn the_paper_figure_is_drawn_where_the_paper_has_the_task() {
+        let tmp = tempfile::tempdir().unwrap();
+        let cells: Vec<CellResult> = ["vanilla", "caps", "lipsnet+caps"]
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                crate::report::fake_cell(
+                    "pendulum",
+                    m,
+                    0,
+                    -900.0 - 50.0 * k as f64,
+                    0.8 - 0.1 * k as f64,
+                    tmp.path().into(),
+                )
+            })
+            .collect();
+        let report = crate::report::build(&cells, vec![], &[], Convention::Paper);
+        let caps = report.rows.iter().find(|r| r.method == "caps").unwrap();
+        assert_eq!(caps.paper.map(|p| p.return_mean), Some(-940.0));
+        assert!(
+            (caps.sm_ratio.unwrap() - 0.7 / 0.8).abs() < 1e-12
+                && (caps.paper_sm_ratio.unwrap() - 0.73 / 0.77).abs() < 1e-12
+        );
+        assert!(report.rows.iter().find(|r| r.method == "lipsnet+caps").unwrap().paper.is_none());
+        let paths = write_all(tmp.path(), &report, &cells).unwrap();
+        let names: Vec<String> = paths.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+        assert!(names.contains(&"paper_pendulum.svg".to_string()), "{names:?}");
+        check(&paths);
+        // On the caps scale the paper's numbers do not apply: no paper columns, no figure.
+        let caps_scale = crate::report::build(&cells, vec![], &[], Convention::Caps);
+        assert!(caps_scale.rows.iter().all(|r| r.paper.is_none()));
+        assert!(!caps_scale.markdown().contains("paper Sm"));
     }
 
     #[test]
@@ -710,7 +836,12 @@ mod tests {
         // The SVG path must not need font metrics: an unregistered family stands in for a
         // missing font file, for every kind of figure.
         theme.family = "no-such-font-family";
-        let report = crate::report::build(&[cell(tmp.path(), "vanilla", 0, -1.0, 0.1, &metrics(0.0))], vec![], &[]);
+        let report = crate::report::build(
+            &[cell(tmp.path(), "vanilla", 0, -1.0, 0.1, &metrics(0.0))],
+            vec![],
+            &[],
+            Convention::Paper,
+        );
         let rows: Vec<&Row> = report.rows.iter().collect();
         let curves =
             [Curve { method: "vanilla".into(), seeds: 1, points: vec![(0.0, 1.0, 0.0, 2.0), (1.0, 2.0, 1.0, 3.0)] }];
@@ -734,7 +865,7 @@ mod tests {
         let Ok(dir) = std::env::var("PLOTS_DEMO_DIR") else { return };
         let dir = PathBuf::from(dir);
         let (cells, missing) = crate::report::collect(&dir).unwrap();
-        let report = crate::report::build(&cells, missing, &[]);
+        let report = crate::report::build(&cells, missing, &[], Convention::Paper);
         for p in write_all(&dir, &report, &cells).unwrap() {
             println!("{}", p.display());
         }

@@ -4,9 +4,14 @@
 //! seeds, population sd as numpy's default) with bootstrap 95 % confidence intervals of the
 //! mean; the best value bold. Headline figures as the paper states them: mean % smoothness
 //! improvement over Vanilla and worst-case % return degradation, over the tasks not excluded.
+//! Sm is on the paper's scale unless the caps convention is asked for; where the paper has a
+//! cell for the task and method, its mean ± sd stands beside ours, with the gap in the paper's
+//! sd and both Sm ratios to Vanilla.
 
 use crate::eval::{EvalSummary, mean_std};
+use crate::paper::{self, PaperCell};
 use crate::run;
+use crate::smoothness::Convention;
 use anyhow::{Context, Result, bail};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
@@ -47,6 +52,26 @@ pub struct Row {
     #[serde(rename = "return")]
     pub ret: Stat,
     pub sm: Stat,
+    /// Our Sm over our Vanilla's on the same task.
+    pub sm_ratio: Option<f64>,
+    /// The paper's cell (only for the paper convention, whose scale it is on).
+    pub paper: Option<PaperCell>,
+    /// The paper's Sm over its Vanilla's.
+    pub paper_sm_ratio: Option<f64>,
+}
+
+impl Row {
+    /// (ours − paper) / paper's sd, for the return and the Sm ratio to Vanilla (the ratio's
+    /// spread taken as the paper's relative Sm sd): how far ours lies from theirs.
+    pub fn gaps(&self) -> Option<(f64, f64)> {
+        let p = self.paper?;
+        let ret = (self.ret.mean - p.return_mean) / p.return_sd;
+        let ratio = match (self.sm_ratio, self.paper_sm_ratio) {
+            (Some(ours), Some(theirs)) if p.sm_sd > 0.0 => (ours - theirs) / (theirs * p.sm_sd / p.sm_mean),
+            _ => f64::NAN,
+        };
+        Some((ret, ratio))
+    }
 }
 
 /// The paper's headline figures for one method against Vanilla.
@@ -62,6 +87,8 @@ pub struct Headline {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
+    /// The Sm convention of every Sm in the report.
+    pub sm_convention: Convention,
     pub rows: Vec<Row>,
     pub headlines: Vec<Headline>,
     pub excluded_tasks: Vec<String>,
@@ -123,7 +150,7 @@ fn file_name(p: &Path) -> String {
 }
 
 /// Build the report from finished cells.
-pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String]) -> Report {
+pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], convention: Convention) -> Report {
     let mut groups: BTreeMap<(String, String), Vec<&CellResult>> = BTreeMap::new();
     for c in cells {
         groups.entry((c.task.clone(), c.method.clone())).or_default().push(c);
@@ -132,13 +159,27 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String]) -> 
     let mut rows: Vec<Row> = groups
         .into_iter()
         .map(|((task, method), cs)| Row {
-            task,
-            method,
             seeds: cs.iter().map(|c| c.seed).collect(),
             ret: Stat::of(&cs.iter().map(|c| c.eval.return_mean).collect::<Vec<_>>(), 2000),
-            sm: Stat::of(&cs.iter().map(|c| c.eval.sm_mean).collect::<Vec<_>>(), 2000),
+            sm: Stat::of(&cs.iter().map(|c| c.eval.sm(convention).0).collect::<Vec<_>>(), 2000),
+            paper: if convention == Convention::Paper { paper::cell(&task, &method) } else { None },
+            task,
+            method,
+            sm_ratio: None,
+            paper_sm_ratio: None,
         })
         .collect();
+    let vanilla: BTreeMap<String, (f64, Option<f64>)> = rows
+        .iter()
+        .filter(|r| r.method == "vanilla")
+        .map(|r| (r.task.clone(), (r.sm.mean, r.paper.map(|p| p.sm_mean))))
+        .collect();
+    for r in &mut rows {
+        if let Some((ours, theirs)) = vanilla.get(&r.task) {
+            r.sm_ratio = Some(r.sm.mean / ours);
+            r.paper_sm_ratio = theirs.zip(r.paper).map(|(v, p)| p.sm_mean / v);
+        }
+    }
     rows.sort_by(|a, b| {
         a.task.cmp(&b.task).then(order(&a.method).cmp(&order(&b.method))).then(a.method.cmp(&b.method))
     });
@@ -174,7 +215,7 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String]) -> 
             })
         })
         .collect();
-    Report { rows, headlines, excluded_tasks: exclude.to_vec(), missing_cells: missing }
+    Report { sm_convention: convention, rows, headlines, excluded_tasks: exclude.to_vec(), missing_cells: missing }
 }
 
 fn cell(s: &Stat, digits: usize, bold: bool) -> String {
@@ -190,27 +231,59 @@ fn digits_for(values: impl Iterator<Item = f64>) -> usize {
 
 impl Report {
     pub fn markdown(&self) -> String {
-        let mut md = String::from(
-            "# Results\n\nMean ± sd over seeds of each seed's evaluation mean, with a bootstrap 95 % interval of the mean. Best per task in bold (highest return, lowest Sm).\n",
+        let scale = match self.sm_convention {
+            Convention::Paper => "Sm on the seed paper's scale (|FFT| of env-unit actions, per episode)",
+            Convention::Caps => "Sm on the CAPS code's scale (2/N·|FFT| of actions on [-1, 1])",
+        };
+        let mut md = format!(
+            "# Results\n\nMean ± sd over seeds of each seed's evaluation mean, with a bootstrap 95 % interval of the mean. Best per task in bold (highest return, lowest Sm). {scale}.\n",
         );
+        let with_paper = self.rows.iter().any(|r| r.paper.is_some());
+        if with_paper {
+            md += "\nThe paper's columns are its mean ± sd over 9 seeds; *gap* is (ours − paper) in the paper's sd, for the return and for the Sm ratio to Vanilla.\n";
+        }
         let mut tasks: Vec<&str> = self.rows.iter().map(|r| r.task.as_str()).collect();
         tasks.dedup();
+        let pm = |m: f64, sd: f64, d: usize| format!("{m:.d$} ± {sd:.d$}");
+        let opt =
+            |x: Option<f64>, d: usize| x.filter(|v| v.is_finite()).map_or("–".to_string(), |v| format!("{v:.d$}"));
         for task in tasks {
             let rows: Vec<&Row> = self.rows.iter().filter(|r| r.task == task).collect();
             let best_ret = rows.iter().map(|r| r.ret.mean).fold(f64::NEG_INFINITY, f64::max);
             let best_sm = rows.iter().map(|r| r.sm.mean).fold(f64::INFINITY, f64::min);
             let (dr, ds) =
                 (digits_for(rows.iter().map(|r| r.ret.mean)), digits_for(rows.iter().map(|r| r.sm.mean)) + 1);
-            let _ = write!(md, "\n## {task}\n\n| method | seeds | return ↑ | Sm ↓ |\n|---|---|---|---|\n");
-            for r in rows {
-                let _ = writeln!(
+            if with_paper {
+                let _ = write!(
                     md,
-                    "| {} | {} | {} | {} |",
-                    r.method,
-                    r.seeds.len(),
-                    cell(&r.ret, dr, r.ret.mean == best_ret),
-                    cell(&r.sm, ds, r.sm.mean == best_sm)
+                    "\n## {task}\n\n| method | seeds | return ↑ | paper return | gap | Sm ↓ | paper Sm | Sm / Vanilla | paper Sm / Vanilla | gap |\n|---|---|---|---|---|---|---|---|---|---|\n"
                 );
+            } else {
+                let _ = write!(
+                    md,
+                    "\n## {task}\n\n| method | seeds | return ↑ | Sm ↓ | Sm / Vanilla |\n|---|---|---|---|---|\n"
+                );
+            }
+            for r in rows {
+                let (ret, sm) = (cell(&r.ret, dr, r.ret.mean == best_ret), cell(&r.sm, ds, r.sm.mean == best_sm));
+                if with_paper {
+                    let gaps = r.gaps();
+                    let _ = writeln!(
+                        md,
+                        "| {} | {} | {ret} | {} | {} | {sm} | {} | {} | {} | {} |",
+                        r.method,
+                        r.seeds.len(),
+                        r.paper.map_or("–".into(), |p| pm(p.return_mean, p.return_sd, dr)),
+                        opt(gaps.map(|g| g.0), 1),
+                        r.paper.map_or("–".into(), |p| pm(p.sm_mean, p.sm_sd, ds)),
+                        opt(r.sm_ratio, 2),
+                        opt(r.paper_sm_ratio, 2),
+                        opt(gaps.map(|g| g.1), 1),
+                    );
+                } else {
+                    let _ =
+                        writeln!(md, "| {} | {} | {ret} | {sm} | {} |", r.method, r.seeds.len(), opt(r.sm_ratio, 2));
+                }
             }
         }
         let _ = write!(
@@ -233,12 +306,13 @@ impl Report {
 
     pub fn csv(&self) -> String {
         let mut out = String::from(
-            "task,method,seeds,return_mean,return_sd,return_ci_low,return_ci_high,sm_mean,sm_sd,sm_ci_low,sm_ci_high\n",
+            "task,method,seeds,return_mean,return_sd,return_ci_low,return_ci_high,sm_mean,sm_sd,sm_ci_low,sm_ci_high,sm_convention,sm_ratio,paper_return_mean,paper_return_sd,paper_sm_mean,paper_sm_sd,paper_sm_ratio\n",
         );
+        let num = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
         for r in &self.rows {
             let _ = writeln!(
                 out,
-                "{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 r.task,
                 r.method,
                 r.seeds.len(),
@@ -249,7 +323,14 @@ impl Report {
                 r.sm.mean,
                 r.sm.sd,
                 r.sm.ci_low,
-                r.sm.ci_high
+                r.sm.ci_high,
+                self.sm_convention.name(),
+                num(r.sm_ratio),
+                num(r.paper.map(|p| p.return_mean)),
+                num(r.paper.map(|p| p.return_sd)),
+                num(r.paper.map(|p| p.sm_mean)),
+                num(r.paper.map(|p| p.sm_sd)),
+                num(r.paper_sm_ratio),
             );
         }
         out
@@ -259,16 +340,42 @@ impl Report {
 /// Read `dir`, write report.md, results.csv, results.json and the figures (plots/, PNG and
 /// SVG) there, and return the report. A figure that cannot be drawn is a warning: the tables
 /// are written first and stay.
-pub fn write(dir: &Path, exclude: &[String]) -> Result<Report> {
-    let (cells, missing) = collect(dir)?;
-    if cells.is_empty() {
-        bail!("{} has no finished cells yet", dir.display());
+pub fn write(dir: &Path, exclude: &[String], convention: Convention) -> Result<Report> {
+    write_from(&[dir.to_path_buf()], dir, exclude, convention)
+}
+
+/// [`write`] over the cells of several sweep directories (e.g. one sweep per budget or seed
+/// count), into `out`. A task × method × seed found in two of them is an error.
+pub fn write_from(dirs: &[PathBuf], out: &Path, exclude: &[String], convention: Convention) -> Result<Report> {
+    let (mut cells, mut missing) = (Vec::new(), Vec::new());
+    for dir in dirs {
+        let (c, m) = collect(dir)?;
+        cells.extend(c);
+        missing.extend(m);
     }
-    let report = build(&cells, missing, exclude);
-    run::write_atomic(&dir.join("report.md"), report.markdown().as_bytes())?;
-    run::write_atomic(&dir.join("results.csv"), report.csv().as_bytes())?;
-    run::write_atomic(&dir.join("results.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
-    if let Err(e) = crate::plots::write_all(dir, &report, &cells) {
+    let mut seen = std::collections::BTreeSet::new();
+    for c in &cells {
+        if !seen.insert((c.task.clone(), c.method.clone(), c.seed)) {
+            bail!(
+                "{}/{}/s{} is in more than one of the sweep directories; give each cell once",
+                c.task,
+                c.method,
+                c.seed
+            );
+        }
+    }
+    if cells.is_empty() {
+        bail!(
+            "{} has no finished cells yet",
+            dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+        );
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let report = build(&cells, missing, exclude, convention);
+    run::write_atomic(&out.join("report.md"), report.markdown().as_bytes())?;
+    run::write_atomic(&out.join("results.csv"), report.csv().as_bytes())?;
+    run::write_atomic(&out.join("results.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    if let Err(e) = crate::plots::write_all(out, &report, &cells) {
         eprintln!("warning: figures not drawn: {e:#}");
     }
     Ok(report)
@@ -285,6 +392,9 @@ pub(crate) fn fake_cell(task: &str, method: &str, seed: u64, ret: f64, sm: f64, 
         sm_mean: sm,
         sm_std: 0.0,
         sm_episodes: 1,
+        sm_caps_mean: sm / 20.0,
+        sm_caps_std: 0.0,
+        sm_caps_episodes: 1,
         median_length: 10,
         returns: vec![ret],
         lengths: vec![10],
@@ -321,7 +431,7 @@ mod tests {
             result("c", "vanilla", 0, 10.0, 1.0),
             result("c", "caps", 0, 0.0, 0.0),
         ];
-        let r = build(&cells, vec![], &["c".to_string()]);
+        let r = build(&cells, vec![], &["c".to_string()], Convention::Paper);
         let h = &r.headlines[0];
         assert_eq!(h.method, "caps");
         // improvements 50 % and 25 % → 37.5 %; degradations 10 % (a) and 2 % (b); c excluded
@@ -332,5 +442,25 @@ mod tests {
         assert!(md.contains("| vanilla | 1 | **-100.0"), "best return bold: {md}");
         assert!(md.contains("| caps | 1 | -110.0") && md.contains("**0.5000"), "best Sm bold: {md}");
         assert_eq!(r.csv().lines().count(), 1 + 6);
+        assert!(!md.contains("paper return"), "no paper columns for tasks the paper lacks");
+    }
+
+    #[test]
+    fn paper_cells_stand_beside_ours_with_gaps_in_the_papers_sd() {
+        // Ours: Vanilla 2 paper-sd above the paper's return; CAPS at Sm ratio 0.5 against the paper's 0.73/0.77.
+        let cells = vec![
+            result("pendulum", "vanilla", 0, -944.0 + 2.0 * 57.0, 0.8),
+            result("pendulum", "caps", 0, -940.0, 0.4),
+        ];
+        let r = build(&cells, vec![], &[], Convention::Paper);
+        let (ret_gap, _) = r.rows[0].gaps().unwrap();
+        assert!((ret_gap - 2.0).abs() < 1e-12, "{ret_gap}");
+        let (ret_gap, ratio_gap) = r.rows[1].gaps().unwrap();
+        let paper_ratio = 0.73 / 0.77;
+        assert!(ret_gap.abs() < 1e-12);
+        assert!((ratio_gap - (0.5 - paper_ratio) / (paper_ratio * 0.06 / 0.73)).abs() < 1e-9, "{ratio_gap}");
+        let md = r.markdown();
+        assert!(md.contains("paper return") && md.contains("-944.0 ± 57.0") && md.contains("| 2.0 |"), "{md}");
+        assert!(r.csv().lines().nth(2).unwrap().contains(",paper,0.5,-940,51,0.73,0.06,"), "{}", r.csv());
     }
 }

@@ -117,10 +117,22 @@ fn smoothness_of_a_logged_sine_is_the_closed_form_and_printed_last() {
     let out = stdout(&o);
     let last = out.lines().last().unwrap();
     let sm: f64 = last.strip_prefix("Sm ").unwrap().parse().unwrap();
-    // dimension 0: 0.4 · 8/63 / 64; dimension 1 is constant (0); Sm is their mean.
-    let want = (0.4 * 8.0 / 63.0 / 64.0) / 2.0;
-    assert!((sm - want).abs() < 1e-6, "{sm} vs {want}");
+    // Paper convention (default): env units, so dimension 0 is a 2.0-amplitude sine on top of
+    // 5 (DC, weight 0): |FFT| = 2·128/2 in bin 8, Sm = 128·(8/63)/64; dimension 1 is constant (0).
+    let paper = (128.0 * 8.0 / 63.0 / 64.0) / 2.0;
+    assert!((sm - paper).abs() < 1e-5, "{sm} vs {paper}");
     assert!(out.contains("peak 3.175 Hz"), "bin 8 of 64 at 50 Hz is 25·8/63 Hz: {out}");
+    // Caps convention: [0, 10] mapped onto [-1, 1], 2/N·|FFT|: 0.4 · 8/63 / 64 for dimension 0.
+    let caps = (0.4 * 8.0 / 63.0 / 64.0) / 2.0;
+    let o = wb(&["smoothness", "--csv", &csv, "--low", "0", "--high", "10", "--sm-convention", "caps"]);
+    let sm: f64 = stdout(&o).lines().last().unwrap().strip_prefix("Sm ").unwrap().parse().unwrap();
+    assert!((sm - caps).abs() < 1e-9, "{sm} vs {caps}");
+    // --json: both conventions at full precision.
+    let o = wb(&["smoothness", "--csv", &csv, "--low", "0", "--high", "10", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!((v["paper"]["sm"].as_f64().unwrap() - paper).abs() < 1e-12, "{v}");
+    assert!((v["caps"]["sm"].as_f64().unwrap() - caps).abs() < 1e-15, "{v}");
+    assert_eq!(v["caps"]["per_dimension"].as_array().unwrap().len(), 2);
     assert_fails_with(&wb(&["smoothness", "--csv", &csv, "--low", "0,1,2"]), "--low has 3 values");
     let bad = write(tmp.path(), "bad.csv", "a\n1\nnan\n3\n4\n");
     assert_fails_with(&wb(&["smoothness", "--csv", &bad]), "line 3 column 1");
@@ -153,9 +165,13 @@ fn train_then_eval_json_reports_the_documented_keys() {
     let o = wb(&["eval", &out, "--episodes", "3", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
-    for key in ["return_mean", "return_std", "sm_mean", "sm_std"] {
+    for key in ["return_mean", "return_std", "sm_mean", "sm_std", "sm_caps_mean", "sm_caps_std"] {
         assert!(v[key].is_number(), "{key} missing in {v}");
     }
+    // Pendulum's actions are in [-2, 2] and its episodes all 200 steps, so the paper scale is the
+    // caps scale times N (|FFT| vs 2/N·|FFT|, and twice the units): exactly 200×.
+    let ratio = v["sm_mean"].as_f64().unwrap() / v["sm_caps_mean"].as_f64().unwrap();
+    assert!((ratio - 200.0).abs() < 1e-6, "paper/caps = {ratio}");
     assert_eq!(v["episodes"], 3);
     // Finished results are never overwritten.
     assert_fails_with(&wb(&["train", "--steps", "256", "--out", &out]), "already holds a run");

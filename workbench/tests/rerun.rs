@@ -66,11 +66,12 @@ fn ant_training_and_evaluation_recordings_hold_scalars_shapes_poses_actions_and_
         let torso = geoms.iter().find(|g| g.ends_with("_torso_geom")).unwrap();
         assert_eq!(num_rows(&engine, torso, "step"), steps, "a pose per control step");
     }
-    // The logged spectrum is the spectrum of the logged actions, as the Sm computation takes it.
+    // The logged spectrum is the spectrum of the logged actions, as the Sm computation takes it
+    // (the paper convention by default: |FFT| of the env-unit actions).
     let actions = scalars(&engine, "/eval/episode_0/actions/dim_3", "step");
     let logged: Vec<Vec<rerun::components::TensorData>> =
         rows(&engine, "/eval/episode_0/spectrum/dim_3", "BarChart:values", None);
-    let expected = workbench::smoothness::amplitude_spectrum(&actions);
+    let expected = workbench::smoothness::fft_magnitudes(&actions);
     assert_eq!(tensor_f64(&logged[0][0]), expected);
     let sm = workbench::smoothness::smoothness_of_spectrum(&expected);
     assert!(sm.is_finite() && sm > 0.0);
