@@ -10,10 +10,18 @@
 //! Conventions (methods.md §2.2–2.4):
 //! * μ is the deterministic actor mean. The state-independent log-std and the critic are not
 //!   touched ("CAPS modifies only the actor loss function", CAPS thesis).
-//! * D is the **unsquared Euclidean distance per sample**, averaged over the batch: "In practice,
-//!   we use Euclidean distances for D_T and D_S" (CAPS thesis, methods.md §2.1). This is not the
-//!   `0.5·mse_loss` of third-party ports (squared, averaged over action dims too); the two differ
-//!   by more than a constant factor, so λ values do not transfer between them (§2.3).
+//! * D is configurable, [`CapsDistance`] (methods.md §2.3):
+//!   - `l2`: the unsquared Euclidean distance per sample, averaged over the batch, as the CAPS
+//!     thesis words it ("In practice, we use Euclidean distances for D_T and D_S", §2.1). Its
+//!     gradient has a constant size (1/B per row, whatever the gap): a total-variation-like
+//!     penalty that keeps pulling even when the actions are already close.
+//!   - `mse`: mean over the batch **and** the action dims of the squared difference, PyTorch's
+//!     `F.mse_loss`, as public SB3 ports compute it.
+//!   - `half_mse`: ½·`mse`, exactly the ASAP port's `0.5*F.mse_loss` (§2.3).
+//!
+//!   The forms differ by more than a constant factor (squared vs unsquared, and a 1/n_act), so
+//!   **λ values do not carry between them**: the paper's λ_T 0.1 / λ_S 0.5 mean something else
+//!   under each.
 //! * s_{t+1} is the true successor from rollout storage, never a neighbouring row of a shuffled
 //!   minibatch (the ASAP port's bug, §2.4), and transitions that cross an episode boundary are
 //!   masked out of L_T.
@@ -35,13 +43,43 @@ pub struct CapsConfig {
     pub lambda_t: f64,
     /// Weight of the spatial term L_S.
     pub lambda_s: f64,
+    /// The distance D of both terms. λ_T and λ_S do not carry between distances.
+    pub distance: CapsDistance,
+}
+
+/// The distance D(μ, μ̄) between two action-mean batches `(B, n_act)`, before the mean over rows
+/// (methods.md §2.3). λ values tuned for one form do not carry to another.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CapsDistance {
+    /// ‖μ_b − μ̄_b‖₂ per row (the CAPS thesis' "Euclidean distance"); gradient of unit norm per
+    /// row whatever the gap.
+    L2,
+    /// mean_j (μ_bj − μ̄_bj)² per row, so that the mean over rows is `F.mse_loss` (mean over batch
+    /// and action dims), as public SB3 ports compute it.
+    #[default]
+    Mse,
+    /// ½·`mse`: ASAP's `0.5*F.mse_loss(pi_s, pi_s_next)`.
+    HalfMse,
+}
+
+impl CapsDistance {
+    /// Per-row distance of the difference `d = μ − μ̄` `(B, n_act) → (B,)`; the batch mean of it
+    /// is the CAPS term.
+    pub fn rows(self, d: &Tensor) -> Result<Tensor> {
+        match self {
+            Self::L2 => l2_rows(d),
+            Self::Mse => d.sqr()?.mean(1),
+            Self::HalfMse => d.sqr()?.mean(1)?.affine(0.5, 0.0),
+        }
+    }
 }
 
 impl Default for CapsConfig {
     /// Seed paper Table "Hyperparameters used during training", CAPS × Gymnasium:
     /// σ 0.1, λ_T 0.1, λ_S 0.5 (taken there from the original CAPS paper).
     fn default() -> Self {
-        Self { sigma: 0.1, lambda_t: 0.1, lambda_s: 0.5 }
+        Self { sigma: 0.1, lambda_t: 0.1, lambda_s: 0.5, distance: CapsDistance::default() }
     }
 }
 
@@ -49,7 +87,7 @@ impl CapsConfig {
     /// Seed paper, CAPS × ShadowHand / Motion Imitation / Velocity / Handstand (all equal):
     /// σ 0.2, λ_T 0.01, λ_S 0.05. Also the third-party ASAP `caps_sac.py` defaults.
     pub fn robotics() -> Self {
-        Self { sigma: 0.2, lambda_t: 0.01, lambda_s: 0.05 }
+        Self { sigma: 0.2, lambda_t: 0.01, lambda_s: 0.05, distance: CapsDistance::default() }
     }
 
     /// Every value must be finite and non-negative (a negative λ would reward jerkiness).
@@ -79,9 +117,9 @@ impl CapsConfig {
 /// The two unweighted CAPS terms of one minibatch, as 0-d f32 tensors carrying the graph.
 #[derive(Debug, Clone)]
 pub struct CapsTerms {
-    /// L_T: mean over the valid (not-done) rows of ‖μ(s) − μ(s')‖₂.
+    /// L_T: mean over the valid (not-done) rows of D(μ(s), μ(s')).
     pub temporal: Tensor,
-    /// L_S: mean over all rows of ‖μ(s) − μ(s + σε)‖₂.
+    /// L_S: mean over all rows of D(μ(s), μ(s + σε)).
     pub spatial: Tensor,
 }
 
@@ -105,8 +143,9 @@ impl CapsTerms {
 ///   must be the live tensor, not detached: the gradient flows through all three μ
 ///   evaluations, as in the paper.
 ///
-/// Normalisers: L_T = Σ_b m_b ‖μ(s_b) − μ(s'_b)‖₂ / max(Σ_b m_b, 1), the mean over **valid**
-/// rows, rather than methods.md §2.2's literal mean over all rows of (‖·‖·m_b). With the
+/// Normalisers: L_T = Σ_b m_b D_b(μ(s_b), μ(s'_b)) / max(Σ_b m_b, 1), the mean over **valid**
+/// rows (D_b the per-row distance of [`CapsDistance::rows`]), rather than methods.md §2.2's
+/// literal mean over all rows of (D_b·m_b). With the
 /// all-rows mean the effective λ_T would shrink by the fraction of valid rows, so it would vary
 /// between minibatches and be weakest exactly when episodes are short (early training, frequent
 /// falls); the valid-row mean keeps λ_T a per-transition weight. The max(·, 1) only matters
@@ -159,8 +198,8 @@ pub fn caps_terms_with_noise(
     let mean_next = both.narrow(0, 0, b)?;
     let mean_bar = both.narrow(0, b, b)?;
 
-    let temporal = valid_row_mean(&l2_rows(&(mean_obs - mean_next)?)?, &mask)?;
-    let spatial = l2_rows(&(mean_obs - mean_bar)?)?.mean_all()?;
+    let temporal = valid_row_mean(&cfg.distance.rows(&(mean_obs - mean_next)?)?, &mask)?;
+    let spatial = cfg.distance.rows(&(mean_obs - mean_bar)?)?.mean_all()?;
     Ok(CapsTerms { temporal, spatial })
 }
 
@@ -220,6 +259,11 @@ mod tests {
 
     const A: [[f32; 3]; 2] = [[1.0, 2.0, 0.0], [0.0, -1.0, 3.0]];
 
+    /// The Gymnasium column with the thesis' unsquared L2 distance (the hand values below).
+    fn l2_cfg() -> CapsConfig {
+        CapsConfig { distance: CapsDistance::L2, ..CapsConfig::default() }
+    }
+
     /// μ(s) = s Aᵀ with the fixed 2×3 matrix `A`.
     fn linear_mean(x: &Tensor) -> Result<Tensor> {
         let a = Tensor::new(&A, &Device::Cpu)?;
@@ -247,7 +291,7 @@ mod tests {
 
     #[test]
     fn terms_match_hand_computation() {
-        let cfg = CapsConfig::default(); // σ 0.1
+        let cfg = l2_cfg(); // σ 0.1
         let obs = t2(&OBS);
         let mean_obs = linear_mean(&obs).unwrap();
         let terms =
@@ -295,16 +339,8 @@ mod tests {
         // A deliberately wrong μ(s): if it is used (not recomputed), L_T changes accordingly.
         let mean_obs = (linear_mean(&obs).unwrap() + 1.0).unwrap();
         let next = obs.clone();
-        let terms = caps_terms_with_noise(
-            &counting,
-            &obs,
-            &next,
-            &t1(&[1.0, 1.0]),
-            &mean_obs,
-            &CapsConfig::default(),
-            &t2(&NOISE),
-        )
-        .unwrap();
+        let terms =
+            caps_terms_with_noise(&counting, &obs, &next, &t1(&[1.0, 1.0]), &mean_obs, &l2_cfg(), &t2(&NOISE)).unwrap();
         assert_eq!((calls.get(), rows.get()), (1, 4));
         // s' = s, so L_T = ‖(1, 1)‖ = √2 comes only from the offset in mean_obs.
         assert!((scalar(&terms.temporal) - 2f64.sqrt()).abs() < 1e-6);
@@ -318,8 +354,7 @@ mod tests {
         for garbage in [1e6f32, f32::NAN, f32::INFINITY] {
             let next = t2(&[NEXT[0], [garbage, -garbage, garbage]]);
             let terms =
-                caps_terms_with_noise(&linear_mean, &obs, &next, &nd, &mean_obs, &CapsConfig::default(), &t2(&NOISE))
-                    .unwrap();
+                caps_terms_with_noise(&linear_mean, &obs, &next, &nd, &mean_obs, &l2_cfg(), &t2(&NOISE)).unwrap();
             // Only row 0 is valid: Σ m_b ‖·‖ / Σ m_b = 5 / 1.
             assert!((scalar(&terms.temporal) - 5.0).abs() < 1e-5, "garbage {garbage}: {}", scalar(&terms.temporal));
         }
@@ -372,7 +407,7 @@ mod tests {
         // where a naive sqrt would produce inf·0 = NaN.
         let obs = Tensor::zeros((2, 3), DType::F32, &Device::Cpu).unwrap();
         for sigma in [1e-30, 0.0] {
-            let cfg = CapsConfig { sigma, lambda_t: 0.1, lambda_s: 0.5 };
+            let cfg = CapsConfig { sigma, ..l2_cfg() };
             let (gw, gb) = grads_of(&obs, &obs, &t1(&[1.0, 0.0]), &cfg, 2);
             assert!(gw.iter().chain(&gb).all(|g| g.is_finite()), "σ {sigma}: {gw:?} {gb:?}");
         }
@@ -397,8 +432,9 @@ mod tests {
 
     #[test]
     fn presets_and_noop_detection() {
-        assert_eq!(CapsConfig::default(), CapsConfig { sigma: 0.1, lambda_t: 0.1, lambda_s: 0.5 });
-        assert_eq!(CapsConfig::robotics(), CapsConfig { sigma: 0.2, lambda_t: 0.01, lambda_s: 0.05 });
+        let d = CapsDistance::default();
+        assert_eq!(CapsConfig::default(), CapsConfig { sigma: 0.1, lambda_t: 0.1, lambda_s: 0.5, distance: d });
+        assert_eq!(CapsConfig::robotics(), CapsConfig { sigma: 0.2, lambda_t: 0.01, lambda_s: 0.05, distance: d });
         assert!(CapsConfig::default().is_noop().is_none());
         assert!(CapsConfig::robotics().validate().is_ok());
         assert!(CapsConfig { lambda_t: 0.0, lambda_s: 0.0, ..CapsConfig::default() }.is_noop().is_some());
@@ -407,5 +443,98 @@ mod tests {
         assert!(CapsConfig { sigma: 0.0, ..CapsConfig::default() }.is_noop().is_none());
         assert!(CapsConfig { lambda_s: -0.1, ..CapsConfig::default() }.validate().is_err());
         assert!(CapsConfig { sigma: f64::NAN, ..CapsConfig::default() }.validate().is_err());
+    }
+
+    #[test]
+    fn every_distance_matches_its_hand_value() {
+        // Per row, A(s − s') = (3, 4) and (6, 8); Aσε = σ(4, 2) and σ(0, 3), σ = 0.1.
+        let obs = t2(&OBS);
+        let mean_obs = linear_mean(&obs).unwrap();
+        let nd = t1(&[1.0, 1.0]);
+        let mse_t = ((9.0 + 16.0) / 2.0 + (36.0 + 64.0) / 2.0) / 2.0; // 31.25
+        let mse_s = 0.01 * ((16.0 + 4.0) / 2.0 + 9.0 / 2.0) / 2.0; // 0.0725
+        for (distance, lt, ls) in [
+            (CapsDistance::L2, 7.5, 0.1 * (20f64.sqrt() + 3.0) / 2.0),
+            (CapsDistance::Mse, mse_t, mse_s),
+            (CapsDistance::HalfMse, 0.5 * mse_t, 0.5 * mse_s),
+        ] {
+            let cfg = CapsConfig { distance, ..CapsConfig::default() };
+            let terms =
+                caps_terms_with_noise(&linear_mean, &obs, &t2(&NEXT), &nd, &mean_obs, &cfg, &t2(&NOISE)).unwrap();
+            let (gt, gs) = (scalar(&terms.temporal), scalar(&terms.spatial));
+            assert!((gt - lt).abs() < 1e-5 * lt, "{distance:?}: L_T {gt}, expected {lt}");
+            assert!((gs - ls).abs() < 1e-5 * ls, "{distance:?}: L_S {gs}, expected {ls}");
+        }
+        // mse is torch's F.mse_loss: mean over batch and action dims.
+        let d = Tensor::new(&[[1f32, -2.0, 3.0], [0.0, 4.0, -1.0]], &Device::Cpu).unwrap();
+        let mse = scalar(&CapsDistance::Mse.rows(&d).unwrap().mean_all().unwrap());
+        assert!((mse - (1.0 + 4.0 + 9.0 + 0.0 + 16.0 + 1.0) / 6.0).abs() < 1e-6, "{mse}");
+    }
+
+    #[test]
+    fn distance_gradients_at_small_gaps_are_the_analytic_ones() {
+        // μ(s) is a variable; μ(s') and μ(s̄) are constants Δ = 1e-3·signs away from it, with
+        // one masked row (its temporal gradient must be 0; the valid-row mean divides by 2).
+        const B: usize = 3;
+        const N: usize = 2;
+        let mu: Vec<f32> = vec![0.3, -0.2, 1.0, 0.5, -0.7, 0.1];
+        let delta: Vec<f32> = vec![1e-3, -1e-3, -1e-3, 0.0, 1e-3, 1e-3];
+        let other: Vec<f32> = mu.iter().zip(&delta).map(|(m, d)| m - d).collect();
+        let nd = t1(&[1.0, 1.0, 0.0]);
+        let obs = Tensor::zeros((B, 3), DType::F32, &Device::Cpu).unwrap();
+        // μ(s') = μ(s̄) = μ − Δ for every row (the masked row's s' := s is still given μ − Δ,
+        // but it is weighted out).
+        let both = Tensor::from_vec([other.clone(), other].concat(), (2 * B, N), &Device::Cpu).unwrap();
+        let fixed = |_: &Tensor| Ok(both.clone());
+        for distance in [CapsDistance::L2, CapsDistance::Mse, CapsDistance::HalfMse] {
+            let m = Var::from_tensor(&Tensor::from_vec(mu.clone(), (B, N), &Device::Cpu).unwrap()).unwrap();
+            let cfg = CapsConfig { distance, sigma: 0.0, ..CapsConfig::default() };
+            let terms = caps_terms_with_noise(&fixed, &obs, &obs, &nd, m.as_tensor(), &cfg, &obs).unwrap();
+            for (which, term, rows) in [("temporal", &terms.temporal, 2.0), ("spatial", &terms.spatial, B as f64)] {
+                let g = term.backward().unwrap();
+                let g: Vec<f32> = g.get(m.as_tensor()).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+                for b in 0..B {
+                    let d = &delta[b * N..(b + 1) * N];
+                    let masked = which == "temporal" && b == 2;
+                    let norm = d.iter().map(|x| (x * x) as f64).sum::<f64>().sqrt();
+                    for j in 0..N {
+                        let want = if masked {
+                            0.0
+                        } else {
+                            match distance {
+                                // unit-norm direction per row, / number of rows averaged
+                                CapsDistance::L2 => d[j] as f64 / norm / rows,
+                                CapsDistance::Mse => 2.0 * d[j] as f64 / (rows * N as f64),
+                                CapsDistance::HalfMse => d[j] as f64 / (rows * N as f64),
+                            }
+                        };
+                        let got = g[b * N + j] as f64;
+                        assert!(
+                            (got - want).abs() <= 1e-3 * want.abs() + 1e-9,
+                            "{distance:?} {which} row {b} dim {j}: autodiff {got}, analytic {want}"
+                        );
+                    }
+                }
+                if distance == CapsDistance::L2 && which == "spatial" {
+                    // Constant-size gradient: ‖∂L/∂μ_b‖ = 1/B for a 1e-3 gap, 1000× the mse one.
+                    let row0 = (g[0] as f64).hypot(g[1] as f64);
+                    assert!((row0 - 1.0 / B as f64).abs() < 1e-4, "{row0}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn distance_parses_from_snake_case() {
+        use serde::de::IntoDeserializer;
+        let parse = |s: &str| {
+            CapsDistance::deserialize(IntoDeserializer::<serde::de::value::Error>::into_deserializer(s))
+                .map_err(|e| e.to_string())
+        };
+        assert_eq!(parse("l2"), Ok(CapsDistance::L2));
+        assert_eq!(parse("mse"), Ok(CapsDistance::Mse));
+        assert_eq!(parse("half_mse"), Ok(CapsDistance::HalfMse));
+        let e = parse("MSE").unwrap_err();
+        assert!(e.contains("half_mse"), "{e}");
     }
 }
