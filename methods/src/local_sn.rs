@@ -1,10 +1,18 @@
 //! Local SN (Takase et al., arXiv:2012.13744, as used by the seed paper): the vanilla actor-mean
 //! MLP with its OUTPUT layer spectrally normalised, W_sn = δ·W/σ(W) (methods.md §6).
 //!
-//! σ is estimated as `torch.nn.utils.spectral_norm` (old hook API) does (methods.md §6.1):
-//! persistent vectors u (out) and v (in), one power iteration without gradient per training
-//! forward, σ = uᵀWv differentiable w.r.t. W only. Rollout/eval forwards use the stored u, v and
-//! do not advance them (SB3 puts the policy in eval mode for rollouts, §6.2).
+//! σ is estimated as `torch.nn.utils.parametrizations.spectral_norm` does (methods.md §6.1):
+//! persistent vectors u (out) and v (in), 15 power iterations at construction, then one power
+//! iteration without gradient per training forward, and σ = uᵀWv — **signed**, differentiable
+//! w.r.t. W only. Rollout/eval forwards use the stored u, v and do not advance them (SB3 puts the
+//! policy in eval mode for rollouts, §6.2).
+//!
+//! Why the warm-up and the sign matter: with random u, v and no iteration yet (the first
+//! rollout of PPO runs before any training forward), uᵀWv is a random projection that can be
+//! tiny or negative. Clamping it with max(σ, 1e-12) turned a negative estimate into 1e-12 and
+//! W/σ into a 1e12-scaled layer. PyTorch divides by the signed uᵀWv (a negative estimate just
+//! flips the layer's sign, its norm stays |σ_max/σ|) and the parametrization API converges u, v
+//! before the first forward. After any power iteration uᵀWv = ‖Wv‖ ≥ 0 anyway.
 
 use crate::mlp::Mlp;
 use crate::{Activation, ParamStore, Rng, init};
@@ -12,7 +20,8 @@ use candle_core::{DType, Result, Tensor};
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex};
 
-/// `normalize(x) = x / max(‖x‖, eps)` and the σ guard, as PyTorch's `eps=1e-12` (methods.md §6.1).
+/// `normalize(x) = x / max(‖x‖, eps)` as PyTorch's `eps=1e-12` (methods.md §6.1), and the σ guard:
+/// only |σ| < 1e-12 is replaced, by ±1e-12 with σ's sign (+ for σ = 0).
 const SN_EPS: f64 = 1e-12;
 
 /// Local SN hyperparameters. Defaults: the seed paper's Gymnasium values (its hyperparameter
@@ -29,9 +38,12 @@ pub struct LocalSnConfig {
     /// Power iterations per training forward. PyTorch `n_power_iterations` default: 1
     /// (methods.md §6.1, §9).
     pub power_iterations: usize,
-    /// Power iterations run once at construction. 0 = the old hook API
-    /// `torch.nn.utils.spectral_norm`, which has no warm-up (what "SN" meant when the method was
-    /// published); 15 = the newer `torch.nn.utils.parametrizations.spectral_norm` (methods.md §6.1).
+    /// Power iterations run once at construction. Default 15 = the current
+    /// `torch.nn.utils.parametrizations.spectral_norm`, which runs 15 at registration, so the
+    /// very first (rollout) forward already divides by ≈ σ_max(W). 0 = the old hook API
+    /// `torch.nn.utils.spectral_norm` (no warm-up): until the first training forward, σ is the
+    /// random projection uᵀWv of random unit u, v, which underestimates σ_max, possibly by a lot
+    /// (methods.md §6.1).
     pub warmup_iterations: usize,
 }
 
@@ -42,7 +54,7 @@ impl Default for LocalSnConfig {
             activation: Activation::Tanh,
             delta: 1.0,
             power_iterations: 1,
-            warmup_iterations: 0,
+            warmup_iterations: 15,
         }
     }
 }
@@ -132,7 +144,8 @@ impl LocalSn {
         Ok(())
     }
 
-    /// σ = uᵀWv from the stored u, v (constants), differentiable w.r.t. W, guarded ≥ 1e-12; (1, 1).
+    /// σ = uᵀWv from the stored u, v (constants), differentiable w.r.t. W; (1, 1). Signed, as
+    /// PyTorch: only |σ| < 1e-12 is replaced, by sign(σ)·1e-12 (+1e-12 for σ = 0).
     fn sigma(&self) -> Result<Tensor> {
         let w = self.mlp.output.weight.as_tensor();
         let (out, inp) = w.dims2()?;
@@ -143,7 +156,11 @@ impl LocalSn {
         let dev = w.device();
         let u = Tensor::from_vec(u, (1, out), dev)?.to_dtype(w.dtype())?;
         let v = Tensor::from_vec(v, (inp, 1), dev)?.to_dtype(w.dtype())?;
-        u.matmul(w)?.matmul(&v)?.maximum(SN_EPS)
+        let sigma = u.matmul(w)?.matmul(&v)?;
+        let tiny = sigma.abs()?.lt(SN_EPS)?;
+        // +eps where σ ≥ 0, −eps where σ < 0.
+        let signed_eps = sigma.ge(0.0)?.to_dtype(sigma.dtype())?.affine(2.0 * SN_EPS, -SN_EPS)?;
+        tiny.where_cond(&signed_eps, &sigma)
     }
 
     /// δ·W/σ with the stored u, v — the output weight a rollout forward uses.
@@ -165,7 +182,8 @@ impl LocalSn {
         Ok(None)
     }
 
-    /// `sn_sigma`: the current estimate uᵀWv of the unnormalised output layer's spectral norm.
+    /// `sn_sigma`: the current estimate uᵀWv of the unnormalised output layer's spectral norm
+    /// (signed; negative only before the first power iteration).
     pub fn stats(&self, _x: &Tensor) -> Result<Vec<(&'static str, f64)>> {
         let s = self.sigma()?.to_dtype(DType::F64)?.flatten_all()?.to_vec1::<f64>()?[0];
         Ok(vec![("sn_sigma", s)])
@@ -344,5 +362,42 @@ mod tests {
     fn is_send_and_sync() {
         fn check<T: Send + Sync>() {}
         check::<LocalSn>();
+    }
+
+    #[test]
+    fn output_spectral_norm_is_one_straight_after_construction() {
+        // Default config (15 warm-up iterations), before any training forward: the first
+        // rollout already uses a unit-norm output layer. Also the Pendulum shape (3 → 1).
+        for (inp, out) in [(IN, OUT), (3, 1)] {
+            for seed in 0..5 {
+                let mut rng = Rng::seed_from_u64(seed);
+                let mut ps = ParamStore::new();
+                let net = LocalSn::new(&mut ps, "pi", inp, out, &LocalSnConfig::default(), &mut rng).unwrap();
+                let s = largest_singular_value(&net.normalized_output_weight().unwrap());
+                assert!((s - 1.0).abs() < 1e-3, "{inp}→{out} seed {seed}: σ_max(W_sn) = {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_negative_estimate_keeps_its_magnitude_and_does_not_blow_up() {
+        let (net, _, mut rng) = build(5, &LocalSnConfig::default());
+        let truth = largest_singular_value(net.mlp.output.weight.as_tensor());
+        // Converged u, v, then u → −u: uᵀWv = −σ_max, what a random start can give.
+        let (u, v) = net.power_state();
+        net.set_power_state(u.iter().map(|x| -x).collect(), v).unwrap();
+        let x = batch(&mut rng, 16);
+        let est = net.stats(&x).unwrap()[0].1;
+        assert!(est < 0.0 && (est.abs() - truth).abs() < 1e-3 * truth, "σ estimate {est}, σ_max {truth}");
+        // W/σ = −W/σ_max: norm 1, and the rollout output is bounded by ‖h‖ ≤ √64 (tanh features,
+        // zero bias). Clamping σ at +1e-12 instead gives a 1e12-scaled output layer.
+        let s = largest_singular_value(&net.normalized_output_weight().unwrap());
+        assert!((s - 1.0).abs() < 1e-3, "σ_max(W_sn) = {s}");
+        let a = flat(&net.forward(&x, false).unwrap());
+        assert!(a.iter().all(|v| v.is_finite() && v.abs() <= 8.0 + 1e-3), "{a:?}");
+        // The next training forward's power iteration makes the estimate positive again.
+        net.forward(&x, true).unwrap();
+        let est = net.stats(&x).unwrap()[0].1;
+        assert!((est - truth).abs() < 1e-3 * truth, "after one iteration σ = {est}, σ_max {truth}");
     }
 }
