@@ -70,13 +70,15 @@ impl ActorMean {
         }
     }
 
-    /// Scalars worth logging each iteration (mean K, SN σ, the Lipschitz bound).
-    pub fn stats(&self, x: &Tensor) -> Result<Vec<(&'static str, f64)>> {
+    /// Scalars worth logging each iteration (mean K, SN σ, the Lipschitz bound and the
+    /// fraction of rows it clips per layer).
+    pub fn stats(&self, x: &Tensor) -> Result<Vec<(String, f64)>> {
+        let owned = |v: Vec<(&'static str, f64)>| v.into_iter().map(|(n, x)| (n.to_string(), x)).collect();
         match self {
             Self::Mlp(_) => Ok(Vec::new()),
-            Self::LocalSn(m) => m.stats(x),
+            Self::LocalSn(m) => m.stats(x).map(owned),
             Self::LiuLipschitz(m) => m.stats(x),
-            Self::LipsNet(m) => m.stats(x),
+            Self::LipsNet(m) => m.stats(x).map(owned),
         }
     }
 

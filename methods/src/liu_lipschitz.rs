@@ -6,6 +6,22 @@
 //! so ‖Ŵ_i‖_∞ ≤ softplus(c_i) and the network's ∞-norm Lipschitz bound is Π_i softplus(c_i)
 //! (times the activations' constants, 1 for tanh/ReLU/ELU), which the aux loss λ·Π softplus(c_i)
 //! pushes down. Biases are not normalised.
+//!
+//! Initial c_i ([`CInit`], `params.liu_lipschitz.c_init`, with the value
+//! `params.liu_lipschitz.initial_lipschitz` = v where one is needed):
+//! * `per_layer`: softplus(c_i) = v for every layer (the seed's "initial Lipschitz constant 10"
+//!   read per layer). Under SB3's orthogonal init the row L1 sums of a [64, 64] tanh actor on a
+//!   3-dim observation are ≈ 0.43 (3 → 64, gain √2), 9.1 (64 → 64, gain √2) and 0.065
+//!   (64 → 1, gain 0.01): a bound of 10 clips no row, and α = 1e-6 barely moves c, so the
+//!   network is Vanilla until a row sum grows past 10.
+//! * `network`: the network bound Π_i softplus(c_i) = v, split evenly: softplus(c_i) = v^(1/L)
+//!   for L layers (10^(1/3) ≈ 2.15 for three layers, which clips the 64 → 64 layer).
+//! * `weights`: softplus(c_i) = max_r Σ_k |W_i[r, k]| of the initial weights, the reference's
+//!   data-dependent init (jaxgptoolbox `lipschitz_mlp`, methods.md §5): every layer starts with
+//!   its bound tight on its largest row, so any growth of that row is clipped unless c_i grows
+//!   with it. (The reference sets the *raw* c_i to that sum, so its bound is softplus(sum),
+//!   looser by log(1 + e^−sum): 0.73 instead of 0.065 for the output layer. Here the bound
+//!   itself equals the sum.) v is not used.
 
 use crate::Rng;
 use crate::activation::softplus;
@@ -30,16 +46,39 @@ pub struct LiuLipschitzConfig {
     /// Weight α of the loss α·Π_i softplus(c_i). Seed Gymnasium and official demo: 1e-6
     /// (methods.md §5, §9).
     pub lambda: f64,
-    /// The seed's "initial Lipschitz constant" 10 (methods.md §9), read as the initial per-layer
-    /// bound: c_i = softplus⁻¹(10) ≈ 9.9999546, so softplus(c_i) = 10 exactly and the network
-    /// bound starts at 10^layers. (The other reading, c_i = 10, differs by 4.5e-5.) This replaces
-    /// the official code's c_i = max row abs sum of the initial weights (methods.md §5).
+    /// The seed's "initial Lipschitz constant" v: 10 (Gymnasium and most robotics columns), 1
+    /// (Velocity) (methods.md §9). How it sets c_i depends on [`LiuLipschitzConfig::c_init`];
+    /// `weights` ignores it. Values are softplus values: with `per_layer`, c_i = softplus⁻¹(10)
+    /// ≈ 9.9999546 (the other reading, c_i = 10, differs by 4.5e-5).
     pub initial_lipschitz: f64,
+    /// How the c_i start: `"per_layer"`, `"network"` or `"weights"` (see [`CInit`]), e.g.
+    /// `--set params.liu_lipschitz.c_init='"weights"'`.
+    pub c_init: CInit,
+}
+
+/// How the per-layer c_i are initialised (`params.liu_lipschitz.c_init`, a TOML string). The
+/// value v is `params.liu_lipschitz.initial_lipschitz`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CInit {
+    /// softplus(c_i) = v for every layer: the network bound starts at v^L.
+    PerLayer,
+    /// Π_i softplus(c_i) = v, split evenly: softplus(c_i) = v^(1/L).
+    Network,
+    /// softplus(c_i) = max row L1 sum of the initial W_i (the reference's init); v unused.
+    #[default]
+    Weights,
 }
 
 impl Default for LiuLipschitzConfig {
     fn default() -> Self {
-        Self { hidden: vec![64, 64], activation: Activation::Tanh, lambda: 1e-6, initial_lipschitz: 10.0 }
+        Self {
+            hidden: vec![64, 64],
+            activation: Activation::Tanh,
+            lambda: 1e-6,
+            initial_lipschitz: 10.0,
+            c_init: CInit::default(),
+        }
     }
 }
 
@@ -59,8 +98,8 @@ pub struct LiuLipschitz {
 }
 
 impl LiuLipschitz {
-    /// SB3 init for W (orthogonal: hidden gain √2, output gain 0.01; zero biases), then every
-    /// c_i = softplus⁻¹(`initial_lipschitz`).
+    /// SB3 init for W (orthogonal: hidden gain √2, output gain 0.01; zero biases), then the c_i
+    /// as `cfg.c_init` says (module docs).
     pub fn new(
         ps: &mut ParamStore,
         name: &str,
@@ -76,13 +115,34 @@ impl LiuLipschitz {
             )));
         }
         let mlp = Mlp::new(ps, name, (in_dim, &cfg.hidden, out_dim), cfg.activation, 0.01, rng)?;
-        let c0 = inverse_softplus(cfg.initial_lipschitz) as f32;
-        let mut cs = Vec::with_capacity(cfg.hidden.len() + 1);
-        for i in 0..cfg.hidden.len() {
-            cs.push(ps.add(format!("{name}.{i}.c"), vec![c0], &[1])?);
+        let n_layers = cfg.hidden.len() + 1;
+        let mut bounds = Vec::with_capacity(n_layers);
+        for layer in mlp.hidden.iter().chain(std::iter::once(&mlp.output)) {
+            bounds.push(match cfg.c_init {
+                CInit::PerLayer => cfg.initial_lipschitz,
+                CInit::Network => cfg.initial_lipschitz.powf(1.0 / n_layers as f64),
+                CInit::Weights => abs_row_sums(layer)?.into_iter().fold(0.0, f64::max).max(ROWSUM_TINY),
+            });
         }
-        cs.push(ps.add(format!("{name}.out.c"), vec![c0], &[1])?);
+        let mut cs = Vec::with_capacity(n_layers);
+        for (i, bound) in bounds.into_iter().enumerate() {
+            let label = if i + 1 == n_layers { "out".to_string() } else { i.to_string() };
+            cs.push(ps.add(format!("{name}.{label}.c"), vec![inverse_softplus(bound) as f32], &[1])?);
+        }
         Ok(Self { mlp, cs, lambda: cfg.lambda })
+    }
+
+    /// Per layer (output last), the fraction of rows the normalisation scales down, i.e. with
+    /// softplus(c_i)/absrowsum < 1.
+    pub fn clip_fractions(&self) -> Result<Vec<f64>> {
+        self.layers()
+            .zip(&self.cs)
+            .map(|(l, c)| {
+                let bound = softplus(c.as_tensor())?.to_dtype(DType::F64)?.flatten_all()?.to_vec1::<f64>()?[0];
+                let sums = abs_row_sums(l)?;
+                Ok(sums.iter().filter(|s| bound / s.max(ROWSUM_TINY) < 1.0).count() as f64 / sums.len() as f64)
+            })
+            .collect()
     }
 
     fn layers(&self) -> impl Iterator<Item = &Linear> {
@@ -127,10 +187,26 @@ impl LiuLipschitz {
         Ok(Some((self.lipschitz_bound()? * self.lambda)?))
     }
 
-    /// `liu_lipschitz_bound`: Π_i softplus(c_i).
-    pub fn stats(&self, _x: &Tensor) -> Result<Vec<(&'static str, f64)>> {
-        Ok(vec![("liu_lipschitz_bound", self.lipschitz_bound()?.to_dtype(DType::F64)?.to_scalar::<f64>()?)])
+    /// `liu_lipschitz_bound`: Π_i softplus(c_i); `liu_clip_frac_{i}` (hidden layer i) and
+    /// `liu_clip_frac_out`: the fraction of that layer's rows the bound scales down.
+    pub fn stats(&self, _x: &Tensor) -> Result<Vec<(String, f64)>> {
+        let mut out = vec![(
+            "liu_lipschitz_bound".to_string(),
+            self.lipschitz_bound()?.to_dtype(DType::F64)?.to_scalar::<f64>()?,
+        )];
+        let fracs = self.clip_fractions()?;
+        let n = fracs.len();
+        for (i, f) in fracs.into_iter().enumerate() {
+            let label = if i + 1 == n { "out".to_string() } else { i.to_string() };
+            out.push((format!("liu_clip_frac_{label}"), f));
+        }
+        Ok(out)
     }
+}
+
+/// Σ_k |W[r, k]| for every row r, in f64.
+fn abs_row_sums(layer: &Linear) -> Result<Vec<f64>> {
+    layer.weight.as_tensor().abs()?.sum(1)?.to_dtype(DType::F64)?.to_vec1::<f64>()
 }
 
 #[cfg(test)]
@@ -179,13 +255,16 @@ mod tests {
     }
 
     #[test]
-    fn defaults_register_c_per_layer_at_bound_ten() {
+    fn per_layer_init_registers_c_per_layer_at_bound_ten() {
         let cfg = LiuLipschitzConfig::default();
         assert_eq!(
             (cfg.hidden.clone(), cfg.activation, cfg.lambda, cfg.initial_lipschitz),
             (vec![64, 64], Activation::Tanh, 1e-6, 10.0)
         );
-        let (net, ps, _) = build(0, vec![64, 64]);
+        let mut rng = Rng::seed_from_u64(0);
+        let mut ps = ParamStore::new();
+        let cfg = LiuLipschitzConfig { c_init: CInit::PerLayer, ..cfg };
+        let net = LiuLipschitz::new(&mut ps, "pi", IN, OUT, &cfg, &mut rng).unwrap();
         for name in ["pi.0.c", "pi.1.c", "pi.out.c"] {
             let c = ps.get(name).unwrap_or_else(|| panic!("{name} not registered"));
             assert_eq!(c.dims(), &[1]);
@@ -193,7 +272,8 @@ mod tests {
             assert!((bound - 10.0).abs() < 1e-5, "{name}: softplus(c) = {bound}");
         }
         let stats = net.stats(&Tensor::zeros((1, IN), DType::F32, &Device::Cpu).unwrap()).unwrap();
-        assert_eq!(stats[0].0, "liu_lipschitz_bound");
+        let names: Vec<&str> = stats.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["liu_lipschitz_bound", "liu_clip_frac_0", "liu_clip_frac_1", "liu_clip_frac_out"]);
         assert!((stats[0].1 - 1000.0).abs() < 1e-2, "{stats:?}");
         let aux = net.aux_loss(&Tensor::zeros((1, IN), DType::F32, &Device::Cpu).unwrap()).unwrap().unwrap();
         assert_eq!(aux.dims(), &[] as &[usize]);
@@ -202,6 +282,43 @@ mod tests {
             net.forward(&Tensor::zeros((5, IN), DType::F32, &Device::Cpu).unwrap(), true).unwrap().dims(),
             &[5, OUT]
         );
+    }
+
+    /// The Pendulum-sized actor (3 → [64, 64] tanh → 1) under `c_init`.
+    fn pendulum(c_init: CInit, seed: u64) -> (LiuLipschitz, ParamStore) {
+        let mut rng = Rng::seed_from_u64(seed);
+        let mut ps = ParamStore::new();
+        let cfg = LiuLipschitzConfig { c_init, ..Default::default() };
+        (LiuLipschitz::new(&mut ps, "pi", 3, 1, &cfg, &mut rng).unwrap(), ps)
+    }
+
+    fn bounds(net: &LiuLipschitz) -> Vec<f64> {
+        net.cs.iter().map(|c| sp(flat(c.as_tensor())[0])).collect()
+    }
+
+    #[test]
+    fn each_c_init_starts_where_it_says() {
+        for seed in 0..3 {
+            // per_layer(10): a bound of 10 on every layer clips nothing under SB3's init.
+            let (net, _) = pendulum(CInit::PerLayer, seed);
+            assert!(bounds(&net).iter().all(|b| (b - 10.0).abs() < 1e-5), "{:?}", bounds(&net));
+            assert_eq!(net.clip_fractions().unwrap(), vec![0.0; 3], "per_layer(10) should clip no row");
+            // network(10): 10^(1/3) per layer, product 10; the 64 → 64 layer (row sums ≈ 9) is clipped.
+            let (net, _) = pendulum(CInit::Network, seed);
+            let b = bounds(&net);
+            assert!(b.iter().all(|b| (b - 10f64.powf(1.0 / 3.0)).abs() < 1e-5), "{b:?}");
+            assert!((b.iter().product::<f64>() - 10.0).abs() < 1e-4);
+            let f = net.clip_fractions().unwrap();
+            assert!(f[1] > 0.9 && f[0] == 0.0 && f[2] == 0.0, "network(10) clip fractions {f:?}");
+            // weights: each bound equals its layer's largest initial row sum, so it is tight.
+            let (net, _) = pendulum(CInit::Weights, seed);
+            for ((l, b), want_max) in net.layers().zip(bounds(&net)).zip([1.5, 12.0, 0.2]) {
+                let sums = abs_row_sums(l).unwrap();
+                let max = sums.iter().cloned().fold(0.0, f64::max);
+                assert!((b - max).abs() < 1e-5 * max, "bound {b} vs max row sum {max}");
+                assert!(max < want_max, "max row sum {max} larger than expected under SB3 init");
+            }
+        }
     }
 
     #[test]

@@ -42,7 +42,11 @@ fn all_twelve_combinations_train_without_nan_and_reload_identically() {
                 Architecture::Lipsnet => {
                     assert!(last.method.contains_key("lipsnet_k_loss") && last.method.contains_key("lipsnet_k_mean"))
                 }
-                Architecture::LiuLipschitz => assert!(last.method.contains_key("liu_lipschitz_loss")),
+                Architecture::LiuLipschitz => {
+                    for key in ["liu_lipschitz_loss", "liu_clip_frac_0", "liu_clip_frac_1", "liu_clip_frac_out"] {
+                        assert!(last.method.contains_key(key), "{label}: no {key} in {:?}", last.method.keys())
+                    }
+                }
                 Architecture::LocalSn => assert!(last.method.contains_key("sn_sigma")),
                 Architecture::Mlp => {}
             }
