@@ -11,9 +11,19 @@
 //!   being back-propagated inside `forward` (the zero_grad-ordering pitfall, methods.md §4.3);
 //! * no tanh squash of the output (`squash_action=False`, as every Gaussian-PPO port does, §4.5);
 //! * K always ends with softplus (the reference constructor default `nn.Identity` is a bug, §4.4).
+//!
+//! Placement ([`LipsNetInput`], `params.lipsnet.input`). The output K·f/‖J_f‖ does not change when
+//! f is scaled, so its size is set by the input: for a near-linear f, |f/‖J_f‖| is about the size
+//! of the input's projection on J_f. On raw Pendulum observations (θdot ∈ [−8, 8]) LipsNet
+//! starts with |μ| of 1–5, saturating the ±2 torque before learning anything. The paper calls
+//! LipsNet a plug-and-play replacement of a feed-forward layer, and an SB3 policy keeps its
+//! `mlp_extractor` (pi = [64, 64] tanh, orthogonal gain √2, zero bias) in front of `action_net`:
+//! * `extractor`: that SB3 feature extractor feeds its latent h ∈ [−1, 1]^64 into LipsNet; f and
+//!   K both take h and J_f = ∂f/∂h (the extractor is trained through a(h) as any layer).
+//! * `obs`: f and K take the observation itself, J_f = ∂f/∂obs (LucienJi's robotics port).
 
 use crate::activation::softplus;
-use crate::mlp::Linear;
+use crate::mlp::{Linear, apply_hidden, hidden_layers};
 use crate::{Activation, ParamStore, Rng, init};
 use candle_core::{Result, Tensor};
 use serde::{Deserialize, Serialize};
@@ -44,6 +54,25 @@ pub struct LipsNetConfig {
     pub lambda: f64,
     /// ε in the denominator ‖J‖_F + ε. Seed and reference: 1e-4 (methods.md §4.1, §9).
     pub eps: f64,
+    /// What f and K see: the observation, or an SB3-style feature extractor's latent (module
+    /// docs).
+    pub input: LipsNetInput,
+    /// Hidden sizes of the feature extractor (`input = "extractor"` only). SB3 pi = [64, 64].
+    pub extractor_hidden: Vec<usize>,
+    /// Activation of the feature extractor. SB3 PPO default: tanh.
+    pub extractor_activation: Activation,
+}
+
+/// Where LipsNet sits in the actor (`params.lipsnet.input`, a TOML string).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LipsNetInput {
+    /// f and K take the raw observation; J_f = ∂f/∂obs.
+    Obs,
+    /// An SB3 `mlp_extractor` (orthogonal gain √2, zero bias) in front; f and K take its latent
+    /// and J_f = ∂f/∂latent: LipsNet replaces `action_net`.
+    #[default]
+    Extractor,
 }
 
 impl Default for LipsNetConfig {
@@ -56,14 +85,20 @@ impl Default for LipsNetConfig {
             k_init: 1.0,
             lambda: 0.1,
             eps: 1e-4,
+            input: LipsNetInput::default(),
+            extractor_hidden: vec![64, 64],
+            extractor_activation: Activation::Tanh,
         }
     }
 }
 
 /// A LipsNet-L actor mean. Parameters are `{name}.f.{i}.*`, `{name}.f.out.*`, `{name}.k.{i}.*`,
-/// `{name}.k.out.*` (`weight` (out, in), `bias`).
+/// `{name}.k.out.*` (`weight` (out, in), `bias`), and with the extractor `{name}.extractor.{i}.*`.
 #[derive(Clone)]
 pub struct LipsNet {
+    /// The feature extractor's layers (empty for `input = "obs"`: the identity).
+    extractor: Vec<Linear>,
+    extractor_act: Activation,
     f_hidden: Vec<Linear>,
     f_out: Linear,
     f_act: Activation,
@@ -127,11 +162,21 @@ impl LipsNet {
         cfg: &LipsNetConfig,
         rng: &mut Rng,
     ) -> Result<Self> {
+        // The extractor first, as SB3 builds `mlp_extractor` before `action_net`.
+        let extractor = match cfg.input {
+            LipsNetInput::Obs => Vec::new(),
+            LipsNetInput::Extractor => {
+                hidden_layers(ps, &format!("{name}.extractor"), in_dim, &cfg.extractor_hidden, rng)?
+            }
+        };
+        let in_dim = extractor.last().map_or(in_dim, Linear::out_dim);
         let (f_hidden, f_out) =
             reference_mlp(ps, &format!("{name}.f"), (in_dim, &cfg.f_hidden, out_dim), cfg.f_activation, 0.0, rng)?;
         let (k_hidden, k_out) =
             reference_mlp(ps, &format!("{name}.k"), (in_dim, &cfg.k_hidden, 1), cfg.k_activation, cfg.k_init, rng)?;
         Ok(Self {
+            extractor,
+            extractor_act: cfg.extractor_activation,
             f_hidden,
             f_out,
             f_act: cfg.f_activation,
@@ -143,33 +188,38 @@ impl LipsNet {
         })
     }
 
-    /// f(x), shape (B, out), and Jᵀ (B, in, out). The transposed Jacobian is what is carried
-    /// through the layers: Jᵀ_l = (Jᵀ_{l−1} @ W_lᵀ)·φ'(z_l)[:, None, :] keeps the rank-2 weight on
-    /// the right, which candle multiplies as one (B·in, ·) matmul without copying W per sample.
-    fn f_and_jacobian_t(&self, x: &Tensor) -> Result<(Tensor, Tensor)> {
+    /// What f and K see: the extractor's latent of the observation `obs`, or `obs` itself.
+    pub fn latent(&self, obs: &Tensor) -> Result<Tensor> {
+        apply_hidden(&self.extractor, self.extractor_act, obs)
+    }
+
+    /// f(x), shape (B, out), and J = ∂f/∂x, shape (B, out, in), for x = f's input (the latent).
+    ///
+    /// J = W_L·diag(φ'(z_{L−1}))·W_{L−1}⋯diag(φ'(z₁))·W₁ is accumulated from the output side
+    /// (reverse mode): G ← (G·φ'(z_l)[:, None, :]) @ W_l, starting from G = W_L. Each step costs
+    /// B·out·H_l·H_{l−1}, so with one action and a 64-dim latent it is 64× cheaper than carrying
+    /// the (B, in, H) forward-mode Jacobian; the result is the same product. The rank-2 weight
+    /// stays on the right, which candle multiplies as one (B·out, ·) matmul without copying W
+    /// per sample.
+    fn f_and_jacobian(&self, x: &Tensor) -> Result<(Tensor, Tensor)> {
         let mut h = x.clone();
-        let mut jt: Option<Tensor> = None;
+        let mut derivs = Vec::with_capacity(self.f_hidden.len());
         for layer in &self.f_hidden {
             let z = layer.forward(&h)?;
-            let d = self.f_act.derivative(&z)?.unsqueeze(1)?; // (B, 1, H)
-            let wt = layer.weight.as_tensor().t()?; // (in_l, H)
-            jt = Some(match jt {
-                None => wt.unsqueeze(0)?.broadcast_mul(&d)?,
-                Some(j) => j.broadcast_matmul(&wt)?.broadcast_mul(&d)?,
-            });
+            derivs.push(self.f_act.derivative(&z)?.unsqueeze(1)?); // (B, 1, H)
             h = self.f_act.forward(&z)?;
         }
         let f = self.f_out.forward(&h)?;
-        let wt = self.f_out.weight.as_tensor().t()?;
-        let jt = match jt {
-            // No hidden layer: J = W for every sample.
-            None => wt.unsqueeze(0)?.broadcast_as((x.dim(0)?, wt.dim(0)?, wt.dim(1)?))?.contiguous()?,
-            Some(j) => j.broadcast_matmul(&wt)?,
-        };
-        Ok((f, jt))
+        let w_out = self.f_out.weight.as_tensor(); // (out, H_L)
+        let b = x.dim(0)?;
+        let mut g = w_out.unsqueeze(0)?.broadcast_as((b, w_out.dim(0)?, w_out.dim(1)?))?;
+        for (layer, d) in self.f_hidden.iter().zip(&derivs).rev() {
+            g = g.broadcast_mul(d)?.broadcast_matmul(layer.weight.as_tensor())?;
+        }
+        Ok((f, g.contiguous()?))
     }
 
-    /// The unnormalised f(x), (B, out).
+    /// The unnormalised f(x), (B, out), of f's input x (the latent, see [`LipsNet::latent`]).
     pub fn f_value(&self, x: &Tensor) -> Result<Tensor> {
         let mut h = x.clone();
         for layer in &self.f_hidden {
@@ -179,16 +229,17 @@ impl LipsNet {
     }
 
     /// sqrt(Σ J² + tiny) per sample, (B, 1).
-    fn frobenius(jt: &Tensor) -> Result<Tensor> {
-        (jt.sqr()?.sum((1, 2))? + NORM_TINY)?.sqrt()?.unsqueeze(1)
+    fn frobenius(j: &Tensor) -> Result<Tensor> {
+        (j.sqr()?.sum((1, 2))? + NORM_TINY)?.sqrt()?.unsqueeze(1)
     }
 
-    /// The Jacobian ∂f/∂x per sample, shape (B, out, in) (f, not the normalised output).
+    /// The Jacobian ∂f/∂x per sample, shape (B, out, in) (f, not the normalised output), x = f's
+    /// input (the latent).
     pub fn jacobian(&self, x: &Tensor) -> Result<Tensor> {
-        self.f_and_jacobian_t(x)?.1.transpose(1, 2)?.contiguous()
+        Ok(self.f_and_jacobian(x)?.1)
     }
 
-    /// K(x) = softplus(MLP_K(x)), shape (B, 1).
+    /// K(x) = softplus(MLP_K(x)), shape (B, 1), x = K's input (the latent).
     pub fn k_value(&self, x: &Tensor) -> Result<Tensor> {
         let mut h = x.clone();
         for layer in &self.k_hidden {
@@ -197,23 +248,27 @@ impl LipsNet {
         softplus(&self.k_out.forward(&h)?)
     }
 
-    /// The action mean K(x)·f(x)/(‖J_f(x)‖_F + ε), (B, out). `train` changes nothing here.
-    pub fn forward(&self, x: &Tensor, _train: bool) -> Result<Tensor> {
-        let (f, jt) = self.f_and_jacobian_t(x)?;
-        let denom = (Self::frobenius(&jt)? + self.eps)?;
+    /// The action mean K(h)·f(h)/(‖J_f(h)‖_F + ε), h = [`LipsNet::latent`] of the observation,
+    /// (B, out). `train` changes nothing here.
+    pub fn forward(&self, obs: &Tensor, _train: bool) -> Result<Tensor> {
+        let x = &self.latent(obs)?;
+        let (f, j) = self.f_and_jacobian(x)?;
+        let denom = (Self::frobenius(&j)? + self.eps)?;
         self.k_value(x)?.broadcast_mul(&f)?.broadcast_div(&denom)
     }
 
-    /// λ·mean_b K(x_b)², a scalar (methods.md §4.3: added once per minibatch to the PPO loss).
-    pub fn aux_loss(&self, x: &Tensor) -> Result<Option<Tensor>> {
-        Ok(Some((self.k_value(x)?.sqr()?.mean_all()? * self.lambda)?))
+    /// λ·mean_b K(h_b)², a scalar (methods.md §4.3: added once per minibatch to the PPO loss).
+    pub fn aux_loss(&self, obs: &Tensor) -> Result<Option<Tensor>> {
+        Ok(Some((self.k_value(&self.latent(obs)?)?.sqr()?.mean_all()? * self.lambda)?))
     }
 
-    /// `lipsnet_k_mean` (mean K over the batch) and `lipsnet_jacobian_norm_mean` (mean ‖J_f‖_F).
-    pub fn stats(&self, x: &Tensor) -> Result<Vec<(&'static str, f64)>> {
+    /// `lipsnet_k_mean` (mean K over the batch) and `lipsnet_jacobian_norm_mean` (mean ‖J_f‖_F,
+    /// w.r.t. f's input), on the observations `obs`.
+    pub fn stats(&self, obs: &Tensor) -> Result<Vec<(&'static str, f64)>> {
+        let x = &self.latent(obs)?;
         let k = self.k_value(x)?.mean_all()?.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?;
-        let (_, jt) = self.f_and_jacobian_t(x)?;
-        let jn = Self::frobenius(&jt)?.mean_all()?.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?;
+        let (_, j) = self.f_and_jacobian(x)?;
+        let jn = Self::frobenius(&j)?.mean_all()?.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?;
         Ok(vec![("lipsnet_k_mean", k), ("lipsnet_jacobian_norm_mean", jn)])
     }
 }
@@ -227,8 +282,20 @@ mod tests {
     const IN: usize = 5;
     const OUT: usize = 3;
 
+    /// Small f and K on the raw input (the Jacobian tests perturb f's input directly).
     fn small_cfg(act: Activation) -> LipsNetConfig {
-        LipsNetConfig { f_hidden: vec![7, 6], f_activation: act, k_hidden: vec![4], ..Default::default() }
+        small_cfg_in(act, LipsNetInput::Obs)
+    }
+
+    fn small_cfg_in(act: Activation, input: LipsNetInput) -> LipsNetConfig {
+        LipsNetConfig {
+            f_hidden: vec![7, 6],
+            f_activation: act,
+            k_hidden: vec![4],
+            input,
+            extractor_hidden: vec![6],
+            ..Default::default()
+        }
     }
 
     fn to_f64_linear(l: &Linear) -> Linear {
@@ -241,6 +308,7 @@ mod tests {
     /// The same network with F64 variables, so finite differences are precise.
     fn to_f64(n: &LipsNet) -> LipsNet {
         LipsNet {
+            extractor: n.extractor.iter().map(to_f64_linear).collect(),
             f_hidden: n.f_hidden.iter().map(to_f64_linear).collect(),
             f_out: to_f64_linear(&n.f_out),
             k_hidden: n.k_hidden.iter().map(to_f64_linear).collect(),
@@ -251,7 +319,7 @@ mod tests {
 
     fn vars(n: &LipsNet) -> Vec<Var> {
         let mut v = vec![];
-        for l in n.f_hidden.iter().chain([&n.f_out]).chain(&n.k_hidden).chain([&n.k_out]) {
+        for l in n.extractor.iter().chain(&n.f_hidden).chain([&n.f_out]).chain(&n.k_hidden).chain([&n.k_out]) {
             v.push(l.weight.clone());
             v.push(l.bias.clone());
         }
@@ -259,9 +327,13 @@ mod tests {
     }
 
     fn build(act: Activation, seed: u64) -> (LipsNet, Tensor) {
+        build_with(&small_cfg(act), seed)
+    }
+
+    fn build_with(cfg: &LipsNetConfig, seed: u64) -> (LipsNet, Tensor) {
         let mut rng = Rng::seed_from_u64(seed);
         let mut ps = ParamStore::new();
-        let net = LipsNet::new(&mut ps, "pi", IN, OUT, &small_cfg(act), &mut rng).unwrap();
+        let net = LipsNet::new(&mut ps, "pi", IN, OUT, cfg, &mut rng).unwrap();
         let x: Vec<f64> = init::standard_normal(4 * IN, &mut rng).into_iter().map(|v| v as f64).collect();
         let x = Tensor::from_vec(x, (4, IN), &Device::Cpu).unwrap();
         (net, x)
@@ -336,8 +408,8 @@ mod tests {
         (a.sqr().unwrap().sum_all().unwrap() + net.aux_loss(x).unwrap().unwrap()).unwrap()
     }
 
-    fn check_param_gradients(act: Activation) {
-        let (net, x) = build(act, 5);
+    fn check_param_gradients(act: Activation, input: LipsNetInput) {
+        let (net, x) = build_with(&small_cfg_in(act, input), 5);
         let net = to_f64(&net);
         let grads = objective(&net, &x).backward().unwrap();
         let h = 1e-6;
@@ -354,18 +426,25 @@ mod tests {
                 fd[i] = (lp - lm) / (2.0 * h);
             }
             let e = rel_err(&g, &fd);
-            assert!(e < 1e-5, "{act:?}: parameter {vi}: autodiff vs finite differences, relative error {e}");
+            assert!(e < 1e-5, "{act:?} {input:?}: parameter {vi}: autodiff vs finite differences, relative error {e}");
         }
     }
 
     #[test]
     fn parameter_gradients_match_finite_differences_elu() {
-        check_param_gradients(Activation::Elu);
+        check_param_gradients(Activation::Elu, LipsNetInput::Obs);
     }
 
     #[test]
     fn parameter_gradients_match_finite_differences_tanh() {
-        check_param_gradients(Activation::Tanh);
+        check_param_gradients(Activation::Tanh, LipsNetInput::Obs);
+    }
+
+    #[test]
+    fn parameter_gradients_match_finite_differences_behind_the_extractor() {
+        // Includes the extractor's own weights, trained through K(h), f(h) and ‖∂f/∂h‖.
+        check_param_gradients(Activation::Elu, LipsNetInput::Extractor);
+        check_param_gradients(Activation::Tanh, LipsNetInput::Extractor);
     }
 
     #[test]
@@ -396,29 +475,43 @@ mod tests {
         assert_eq!((cfg.k_init, cfg.lambda, cfg.eps), (1.0, 0.1, 1e-4));
         let mut rng = Rng::seed_from_u64(0);
         let mut ps = ParamStore::new();
+        assert_eq!(cfg.input, LipsNetInput::Extractor);
+        assert_eq!((cfg.extractor_hidden.clone(), cfg.extractor_activation), (vec![64, 64], Activation::Tanh));
         let net = LipsNet::new(&mut ps, "pi", IN, OUT, &cfg, &mut rng).unwrap();
-        // 2 f hidden + f out + 1 K hidden + K out, weight and bias each.
-        assert_eq!(ps.named().len(), 10);
+        // 2 extractor + 2 f hidden + f out + 1 K hidden + K out, weight and bias each, all
+        // distinct names (ParamStore panics on a duplicate).
+        assert_eq!(ps.named().len(), 14);
         assert!(ps.get("pi.k.out.bias").is_some() && ps.get("pi.f.1.weight").is_some());
-        let x = Tensor::from_vec(init::standard_normal(8 * IN, &mut rng), (8, IN), &Device::Cpu).unwrap();
-        let a = net.forward(&x, false).unwrap();
+        assert_eq!(ps.get("pi.extractor.1.weight").unwrap().dims(), &[64, 64]);
+        assert_eq!(ps.get("pi.f.0.weight").unwrap().dims(), &[64, 64], "f takes the 64-dim latent");
+        let mut ps_obs = ParamStore::new();
+        LipsNet::new(&mut ps_obs, "pi", IN, OUT, &LipsNetConfig { input: LipsNetInput::Obs, ..cfg.clone() }, &mut rng)
+            .unwrap();
+        assert_eq!(ps_obs.named().len(), 10);
+        assert!(ps_obs.named().iter().all(|(n, _)| !n.contains("extractor")));
+        let obs = Tensor::from_vec(init::standard_normal(8 * IN, &mut rng), (8, IN), &Device::Cpu).unwrap();
+        let a = net.forward(&obs, false).unwrap();
         assert_eq!(a.dims(), &[8, OUT]);
+        // The latent is the SB3 extractor: tanh layers, so it lies in (−1, 1).
+        let x = net.latent(&obs).unwrap();
+        assert_eq!(x.dims(), &[8, 64]);
+        assert!(flat(&x).iter().all(|v| v.abs() < 1.0));
         // a = K·f/(‖J‖+ε) recomputed from the public pieces.
         let k = flat(&net.k_value(&x).unwrap());
         let f = flat(&net.f_value(&x).unwrap());
         let j = flat(&net.jacobian(&x).unwrap());
         let a = flat(&a);
         for r in 0..8 {
-            let jn = j[r * OUT * IN..(r + 1) * OUT * IN].iter().map(|v| v * v).sum::<f64>().sqrt();
+            let jn = j[r * OUT * 64..(r + 1) * OUT * 64].iter().map(|v| v * v).sum::<f64>().sqrt();
             for o in 0..OUT {
                 let want = k[r] * f[r * OUT + o] / (jn + 1e-4);
                 assert!((a[r * OUT + o] - want).abs() < 1e-5 * want.abs().max(1.0));
             }
         }
         // k_init = 1 enters before the softplus: K ≈ softplus(1 + small) at init, positive.
-        let k_mean = net.stats(&x).unwrap()[0].1;
+        let k_mean = net.stats(&obs).unwrap()[0].1;
         assert!(k.iter().all(|v| *v > 0.0) && (0.6..2.5).contains(&k_mean), "K mean {k_mean}");
-        let aux = net.aux_loss(&x).unwrap().unwrap().to_scalar::<f32>().unwrap() as f64;
+        let aux = net.aux_loss(&obs).unwrap().unwrap().to_scalar::<f32>().unwrap() as f64;
         let want = 0.1 * k.iter().map(|v| v * v).sum::<f64>() / 8.0;
         assert!((aux - want).abs() < 1e-6);
     }
@@ -427,5 +520,70 @@ mod tests {
     fn is_send_and_sync() {
         fn check<T: Send + Sync>() {}
         check::<LipsNet>();
+    }
+
+    /// `n` Pendulum observations (cos θ, sin θ, θdot), θ ~ U(−π, π), θdot ~ U(−8, 8).
+    fn pendulum_obs(n: usize, rng: &mut Rng) -> Tensor {
+        let th = init::uniform(n, std::f64::consts::PI, rng);
+        let dth = init::uniform(n, 8.0, rng);
+        let v: Vec<f32> = (0..n).flat_map(|i| [th[i].cos(), th[i].sin(), dth[i]]).collect();
+        Tensor::from_vec(v, (n, 3), &Device::Cpu).unwrap()
+    }
+
+    fn pendulum_net(input: LipsNetInput, seed: u64) -> (LipsNet, Tensor) {
+        let mut rng = Rng::seed_from_u64(seed);
+        let mut ps = ParamStore::new();
+        let cfg = LipsNetConfig { input, ..Default::default() };
+        let net = LipsNet::new(&mut ps, "pi", 3, 1, &cfg, &mut rng).unwrap();
+        (net, pendulum_obs(256, &mut rng))
+    }
+
+    fn mean_abs(t: &Tensor) -> f64 {
+        let v = flat(t);
+        v.iter().map(|x| x.abs()).sum::<f64>() / v.len() as f64
+    }
+
+    #[test]
+    fn output_does_not_change_when_f_is_scaled() {
+        // K·f/(‖J_f‖ + ε) is invariant to f's scale up to ε = 1e-4 against ‖J_f‖, so scaling f
+        // cannot shrink the initial actions: only the input's size can. Scaling f's output layer
+        // by 0.01 multiplies each row by exactly (‖J‖ + ε)/(‖J‖ + 100ε).
+        for input in [LipsNetInput::Extractor, LipsNetInput::Obs] {
+            for seed in 0..3 {
+                let (net, obs) = pendulum_net(input, seed);
+                let before = flat(&net.forward(&obs, false).unwrap());
+                let j = flat(&net.jacobian(&net.latent(&obs).unwrap()).unwrap());
+                let per_row = j.len() / before.len();
+                for v in [&net.f_out.weight, &net.f_out.bias] {
+                    v.set(&(v.as_tensor() * 0.01).unwrap()).unwrap();
+                }
+                let after = flat(&net.forward(&obs, false).unwrap());
+                for (r, (a, b)) in after.iter().zip(&before).enumerate() {
+                    let jn = j[r * per_row..(r + 1) * per_row].iter().map(|v| v * v).sum::<f64>().sqrt();
+                    let want = b * (jn + 1e-4) / (jn + 1e-2);
+                    assert!((a - want).abs() <= 1e-4 * b.abs() + 1e-7, "{input:?} seed {seed} row {r}: {a} vs {want}");
+                }
+                if input == LipsNetInput::Extractor {
+                    // The default placement: ‖J_f‖ w.r.t. the latent is large enough that ε is negligible.
+                    let e = rel_err(&after, &before);
+                    assert!(e < 0.02, "{input:?} seed {seed}: scaling f's last layer by 0.01 changed a by {e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn behind_the_extractor_initial_actions_are_small_on_pendulum() {
+        let mut on_obs = Vec::new();
+        for seed in 0..5 {
+            let (net, obs) = pendulum_net(LipsNetInput::Extractor, seed);
+            let m = mean_abs(&net.forward(&obs, false).unwrap());
+            assert!(m < 1.0, "seed {seed}: mean |μ| = {m} at init behind the extractor");
+            let (net, obs) = pendulum_net(LipsNetInput::Obs, seed);
+            on_obs.push(mean_abs(&net.forward(&obs, false).unwrap()));
+        }
+        // What the extractor fixes: on raw observations the same LipsNet starts far larger.
+        let mean_obs = on_obs.iter().sum::<f64>() / on_obs.len() as f64;
+        assert!(mean_obs > 1.0, "on raw observations mean |μ| = {on_obs:?}");
     }
 }

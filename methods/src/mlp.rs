@@ -64,26 +64,45 @@ impl Mlp {
         rng: &mut Rng,
     ) -> Result<Self> {
         let (inp, hidden_sizes, out) = sizes;
-        let mut hidden = Vec::with_capacity(hidden_sizes.len());
-        let mut prev = inp;
-        for (i, h) in hidden_sizes.iter().enumerate() {
-            hidden.push(Linear::orthogonal(ps, &format!("{name}.{i}"), prev, *h, std::f64::consts::SQRT_2, rng)?);
-            prev = *h;
-        }
+        let hidden = hidden_layers(ps, name, inp, hidden_sizes, rng)?;
+        let prev = hidden.last().map_or(inp, Linear::out_dim);
         let output = Linear::orthogonal(ps, &format!("{name}.out"), prev, out, out_gain, rng)?;
         Ok(Self { hidden, output, activation })
     }
 
     /// The last hidden features (input of the output layer).
     pub fn features(&self, x: &Tensor) -> Result<Tensor> {
-        let mut h = x.clone();
-        for layer in &self.hidden {
-            h = self.activation.forward(&layer.forward(&h)?)?;
-        }
-        Ok(h)
+        apply_hidden(&self.hidden, self.activation, x)
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
         self.output.forward(&self.features(x)?)
     }
+}
+
+/// SB3's hidden stack (`mlp_extractor` of one branch): `{name}.{i}` layers of `sizes`, orthogonal
+/// with gain √2, zero biases, drawn from `rng` in layer order.
+pub fn hidden_layers(
+    ps: &mut ParamStore,
+    name: &str,
+    inp: usize,
+    sizes: &[usize],
+    rng: &mut Rng,
+) -> Result<Vec<Linear>> {
+    let mut layers = Vec::with_capacity(sizes.len());
+    let mut prev = inp;
+    for (i, h) in sizes.iter().enumerate() {
+        layers.push(Linear::orthogonal(ps, &format!("{name}.{i}"), prev, *h, std::f64::consts::SQRT_2, rng)?);
+        prev = *h;
+    }
+    Ok(layers)
+}
+
+/// `activation(layer(·))` through every layer (the identity for no layers).
+pub fn apply_hidden(layers: &[Linear], activation: Activation, x: &Tensor) -> Result<Tensor> {
+    let mut h = x.clone();
+    for layer in layers {
+        h = activation.forward(&layer.forward(&h)?)?;
+    }
+    Ok(h)
 }
