@@ -59,10 +59,15 @@ pub struct L2C2Config {
 
 impl Default for L2C2Config {
     /// The seed paper's Gymnasium column **with λ_lower = 0.01 instead of 0.0**: σ 1, λ_lower
-    /// 0.01, λ_upper 1, β 0.1. The table's 0.0 disables L2C2 (ε = 0), while the paper reports
-    /// Gymnasium L2C2 results that differ from Vanilla, so 0.0 is taken to be a typo for the
-    /// value every other column and the reference port (ASAP, pendulum: σ 1, λ_D 0.01, λ_U 1,
-    /// β 0.1) use (methods.md §3.5, §9). Numerically equal to [`L2C2Config::robotics`].
+    /// 0.01, λ_upper 1, β 0.1. The table's 0.0 disables L2C2 (ε = 0). The paper's own Gymnasium
+    /// numbers cannot settle which was run: every L2C2 cell is within 1 sd of Vanilla (returns
+    /// Pendulum −962±44 vs −944±57, Ant 791±104 vs 833±110, Reacher −6.14±0.49 vs −6.05±0.46,
+    /// Lunar 192±32 vs 170±49; Sm Pendulum 0.73±0.08 vs 0.77±0.04, Ant 1.49±0.43 vs 1.94±0.57,
+    /// Reacher 0.56±0.09 vs 0.62±1.08, Lunar 5.43±0.78 vs 6.24±7.05), which is what an L2C2 that
+    /// is off would also give. We keep 0.01, the value of every other column and of the
+    /// reference port (ASAP, pendulum: σ 1, λ_D 0.01, λ_U 1, β 0.1), so that "l2c2" is L2C2
+    /// (methods.md §3.5, §9); [`L2C2Config::paper_gymnasium`] is the literal table. Numerically
+    /// equal to [`L2C2Config::robotics`].
     fn default() -> Self {
         Self { lambda_lower: 0.01, ..Self::paper_gymnasium() }
     }
