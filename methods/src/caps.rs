@@ -17,7 +17,9 @@
 //!     penalty that keeps pulling even when the actions are already close.
 //!   - `mse`: mean over the batch **and** the action dims of the squared difference, PyTorch's
 //!     `F.mse_loss`, as public SB3 ports compute it.
-//!   - `half_mse`: ½·`mse`, exactly the ASAP port's `0.5*F.mse_loss` (§2.3).
+//!   - `half_mse`: ½·`mse`, exactly the ASAP port's `0.5*F.mse_loss` (§2.3). The default: it
+//!     is the form that comes closest to the paper's Pendulum CAPS row (measurements at
+//!     [`CapsDistance`]).
 //!
 //!   The forms differ by more than a constant factor (squared vs unsquared, and a 1/n_act), so
 //!   **λ values do not carry between them**: the paper's λ_T 0.1 / λ_S 0.5 mean something else
@@ -49,6 +51,12 @@ pub struct CapsConfig {
 
 /// The distance D(μ, μ̄) between two action-mean batches `(B, n_act)`, before the mean over rows
 /// (methods.md §2.3). λ values tuned for one form do not carry to another.
+///
+/// Default `half_mse`, chosen by measurement: Pendulum, 150k steps, the paper's λ_T 0.1 / λ_S 0.5 /
+/// σ 0.1, seeds 0–2, 100 evaluation episodes each, against Vanilla's −941±23 on the same seeds
+/// (paper: CAPS −940±51 with Sm 0.95× Vanilla's):
+/// `l2` −1213±15 at 0.02× Vanilla's Sm (smoothed into a near-constant action), `mse` −1042±50 at
+/// 0.63×, `half_mse` −977±16 at 0.77×. `half_mse` is the closest to the paper on both.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum CapsDistance {
@@ -57,9 +65,9 @@ pub enum CapsDistance {
     L2,
     /// mean_j (μ_bj − μ̄_bj)² per row, so that the mean over rows is `F.mse_loss` (mean over batch
     /// and action dims), as public SB3 ports compute it.
-    #[default]
     Mse,
-    /// ½·`mse`: ASAP's `0.5*F.mse_loss(pi_s, pi_s_next)`.
+    /// ½·`mse`: ASAP's `0.5*F.mse_loss(pi_s, pi_s_next)`. The default.
+    #[default]
     HalfMse,
 }
 
@@ -433,6 +441,7 @@ mod tests {
     #[test]
     fn presets_and_noop_detection() {
         let d = CapsDistance::default();
+        assert_eq!(d, CapsDistance::HalfMse, "the measured default (see CapsDistance)");
         assert_eq!(CapsConfig::default(), CapsConfig { sigma: 0.1, lambda_t: 0.1, lambda_s: 0.5, distance: d });
         assert_eq!(CapsConfig::robotics(), CapsConfig { sigma: 0.2, lambda_t: 0.01, lambda_s: 0.05, distance: d });
         assert!(CapsConfig::default().is_noop().is_none());
