@@ -58,15 +58,23 @@ pub struct LiuLipschitzConfig {
 
 /// How the per-layer c_i are initialised (`params.liu_lipschitz.c_init`, a TOML string). The
 /// value v is `params.liu_lipschitz.initial_lipschitz`.
+///
+/// Default `network`, chosen by measurement: Pendulum, 150k steps, α 1e-6, v 10, seeds 0–2, 100
+/// evaluation episodes each, against Vanilla's −941±23 on the same seeds (paper: Liu-Lipschitz
+/// −1056±111 with Sm 0.64× Vanilla's): `per_layer` −937±27 at 1.04× (it is Vanilla), `network`
+/// −1136±19 at 0.34×, `weights` −1202±2 at 0.04× (a near-constant action). None reproduces
+/// the paper's 0.64×; `network` is the closest in Sm and its return is within the paper's sd.
+/// It is also a literal reading of the paper's "initial Lipschitz constant" (a property of the
+/// network, not of a layer).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum CInit {
     /// softplus(c_i) = v for every layer: the network bound starts at v^L.
     PerLayer,
-    /// Π_i softplus(c_i) = v, split evenly: softplus(c_i) = v^(1/L).
+    /// Π_i softplus(c_i) = v, split evenly: softplus(c_i) = v^(1/L). The default.
+    #[default]
     Network,
     /// softplus(c_i) = max row L1 sum of the initial W_i (the reference's init); v unused.
-    #[default]
     Weights,
 }
 
@@ -446,5 +454,20 @@ mod tests {
     fn is_send_and_sync() {
         fn check<T: Send + Sync>() {}
         check::<LiuLipschitz>();
+    }
+
+    #[test]
+    fn the_default_init_clips_rows_at_step_zero() {
+        // The Pendulum-sized actor under the default config: a bound that clips nothing leaves
+        // the method Vanilla (what per_layer(10) did).
+        assert_eq!(LiuLipschitzConfig::default().c_init, CInit::Network);
+        for seed in 0..3 {
+            let (net, _) = pendulum(LiuLipschitzConfig::default().c_init, seed);
+            let f = net.clip_fractions().unwrap();
+            assert!(f.iter().any(|f| *f > 0.0), "seed {seed}: no row clipped at step 0: {f:?}");
+            let stats = net.stats(&Tensor::zeros((1, 3), DType::F32, &Device::Cpu).unwrap()).unwrap();
+            assert!((stats[0].1 - 10.0).abs() < 1e-3, "network bound {}", stats[0].1);
+            assert_eq!(stats[2], ("liu_clip_frac_1".to_string(), f[1]));
+        }
     }
 }
