@@ -25,7 +25,9 @@ pub use rerun;
 pub use geom::{GeomFrame, GeomKind, GeomShape, geom_entity_name, geom_frame, geom_shapes, mat_to_quat_xyzw};
 
 use anyhow::{Context, Result, bail};
-use rerun::{BarChart, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TimeColumn, Transform3D};
+use rerun::{
+    BarChart, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, SpawnOptions, TimeColumn, Transform3D,
+};
 use std::collections::HashSet;
 use std::path::Path;
 use std::sync::Mutex;
@@ -90,12 +92,22 @@ impl Recorder {
     }
 
     /// Start a Rerun viewer (the `rerun` executable on `PATH`) and stream to it; if a viewer
-    /// already listens on the default port, stream to that one.
+    /// already listens on the default port (9876), stream to that one.
     pub fn spawn(app: &str) -> Result<Self> {
-        let rec = Self::builder(app)?.spawn().context(
-            "could not start the Rerun viewer: it needs the `rerun` executable on PATH, version 0.36.3 \
-             (`pip install rerun-sdk==0.36.3`); or record to a file instead",
-        )?;
+        Self::spawn_with(app, &SpawnOptions::default())
+    }
+
+    /// [`Recorder::spawn`] with rerun's options: another `port` (a viewer listening there is
+    /// reused, else one is started listening there) or `executable_path`.
+    pub fn spawn_with(app: &str, opts: &SpawnOptions) -> Result<Self> {
+        let rec = Self::builder(app)?.spawn_opts(opts).with_context(|| {
+            format!(
+                "could not start the Rerun viewer `{}` on port {}: it needs the `rerun` executable on PATH, \
+                 version 0.36.3 (`pip install rerun-sdk==0.36.3`); or record to a file instead",
+                opts.executable_path(),
+                opts.port
+            )
+        })?;
         Self::new(rec)
     }
 

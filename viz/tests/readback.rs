@@ -308,14 +308,35 @@ fn inconsistent_episodes_are_rejected() {
     assert!(rec.episode(&EpisodeLog { control_dt: f64::NAN, ..ok }).is_err());
 }
 
+/// A local port nothing listens on: bound by the OS for us, then released. (The default port
+/// 9876 may be a researcher's open viewer, which `spawn` would reuse.)
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
 #[test]
 fn bad_viewer_url_and_missing_viewer_are_errors() {
-    let err = Recorder::connect("viz_url", Some("http://127.0.0.1:9876")).err().expect("not a rerun proxy url");
+    let url = format!("http://127.0.0.1:{}", free_port());
+    let err = Recorder::connect("viz_url", Some(&url)).err().expect("not a rerun proxy url");
     assert!(err.to_string().contains("connecting to Rerun"), "{err}");
+
+    // No viewer on the port and no executable to start: an error that says what to install.
+    let opts = rerun::SpawnOptions {
+        port: free_port(),
+        executable_path: Some("/nonexistent/viz-test/rerun".into()),
+        ..Default::default()
+    };
+    let err = Recorder::spawn_with("viz_spawn", &opts).err().expect("no rerun executable to spawn");
+    assert!(format!("{err:#}").contains("rerun-sdk==0.36.3"), "{err:#}");
+    assert!(format!("{err:#}").contains(&format!("port {}", opts.port)), "{err:#}");
+
+    // Without `rerun` on PATH, the default executable fails the same way (on a free port, so an
+    // open viewer elsewhere is not reused).
     let on_path =
         std::env::var_os("PATH").map(|p| std::env::split_paths(&p).any(|d| d.join("rerun").is_file())).unwrap_or(false);
     if !on_path {
-        let err = Recorder::spawn("viz_spawn").err().expect("no rerun executable to spawn");
+        let opts = rerun::SpawnOptions { port: free_port(), ..Default::default() };
+        let err = Recorder::spawn_with("viz_spawn", &opts).err().expect("no rerun executable to spawn");
         assert!(format!("{err:#}").contains("rerun-sdk==0.36.3"), "{err:#}");
     }
 }
