@@ -29,21 +29,127 @@ pub fn open(path: &Path) -> (Engine, Option<Engine>) {
     (recordings.pop().unwrap(), blueprints.pop())
 }
 
-/// The (class, origin) of every view of a blueprint, sorted.
-pub fn views(blueprint: &Engine) -> Vec<(String, String)> {
-    let mut out: Vec<(String, String)> = entities(blueprint)
-        .into_iter()
-        .filter(|p| p.starts_with("/view/") && !p.ends_with("/ViewContents"))
-        .map(|p| {
-            let class: Vec<Vec<rerun::blueprint::components::ViewClass>> =
-                rows(blueprint, &p, "ViewBlueprint:class_identifier", Some("blueprint"));
-            let origin: Vec<Vec<rerun::blueprint::components::ViewOrigin>> =
-                rows(blueprint, &p, "ViewBlueprint:space_origin", Some("blueprint"));
-            (class[0][0].0.as_str().to_owned(), origin[0][0].0.to_string())
-        })
-        .collect();
-    out.sort();
-    out
+/// A container or view of a blueprint's layout, as the viewer would read it (the latest value of
+/// each component, walking from the viewport's root container).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Item {
+    Container {
+        /// `Tabs`, `Horizontal`, `Vertical` or `Grid`.
+        kind: String,
+        name: String,
+        children: Vec<Item>,
+        /// The active tab, an index into `children`.
+        active: Option<usize>,
+        /// Column or row shares, if set.
+        shares: Vec<f32>,
+    },
+    View(ViewInfo),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewInfo {
+    /// Blueprint entity, `/view/<uuid>` (its properties are below it).
+    pub path: String,
+    /// `3D`, `TimeSeries`, `BarChart`, ...
+    pub class: String,
+    pub name: String,
+    pub origin: String,
+    /// The view's entity query expressions.
+    pub contents: Vec<String>,
+}
+
+impl Item {
+    /// Every view below (and including) this item, depth first.
+    pub fn views(&self) -> Vec<&ViewInfo> {
+        match self {
+            Item::View(v) => vec![v],
+            Item::Container { children, .. } => children.iter().flat_map(Item::views).collect(),
+        }
+    }
+
+    /// The child container or view named `name`.
+    pub fn child(&self, name: &str) -> Option<&Item> {
+        match self {
+            Item::Container { children, .. } => children.iter().find(|c| c.name() == name),
+            Item::View(_) => None,
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        match self {
+            Item::Container { name, .. } => name,
+            Item::View(v) => &v.name,
+        }
+    }
+}
+
+/// The last value of a blueprint component, if it is stored.
+pub fn latest<C: Loggable>(blueprint: &Engine, entity: &str, component: &str) -> Option<Vec<C>> {
+    column(blueprint, entity, component)?;
+    rows(blueprint, entity, component, Some("blueprint")).pop()
+}
+
+fn rooted(path: &str) -> String {
+    if path.starts_with('/') { path.to_owned() } else { format!("/{path}") }
+}
+
+fn item(blueprint: &Engine, path: &str) -> Item {
+    use rerun::blueprint::components as bc;
+    let name = |archetype: &str| {
+        latest::<rerun::components::Name>(blueprint, path, &format!("{archetype}:display_name"))
+            .and_then(|n| n.first().map(|n| n.0.as_str().to_owned()))
+            .unwrap_or_default()
+    };
+    if path.starts_with("/view/") {
+        let class: Vec<bc::ViewClass> =
+            latest(blueprint, path, "ViewBlueprint:class_identifier").expect("a view has a class");
+        let origin: Vec<bc::ViewOrigin> =
+            latest(blueprint, path, "ViewBlueprint:space_origin").expect("a view has an origin");
+        let contents: Vec<bc::QueryExpression> =
+            latest(blueprint, &format!("{path}/ViewContents"), "ViewContents:query").unwrap_or_default();
+        return Item::View(ViewInfo {
+            path: path.to_owned(),
+            class: class[0].0.as_str().to_owned(),
+            name: name("ViewBlueprint"),
+            origin: origin[0].0.to_string(),
+            contents: contents.iter().map(|q| q.0.as_str().to_owned()).collect(),
+        });
+    }
+    let kind: Vec<bc::ContainerKind> =
+        latest(blueprint, path, "ContainerBlueprint:container_kind").expect("a container has a kind");
+    let contents: Vec<bc::IncludedContent> = latest(blueprint, path, "ContainerBlueprint:contents").unwrap_or_default();
+    let child_paths: Vec<String> = contents.iter().map(|c| rooted(c.0.as_str())).collect();
+    let active = latest::<bc::ActiveTab>(blueprint, path, "ContainerBlueprint:active_tab")
+        .and_then(|t| t.first().map(|t| rooted(t.0.as_str())))
+        .and_then(|t| child_paths.iter().position(|c| *c == t));
+    let shares: Vec<f32> = match latest::<bc::ColumnShare>(blueprint, path, "ContainerBlueprint:col_shares") {
+        Some(c) => c.iter().map(|s| s.0.0).collect(),
+        None => latest::<bc::RowShare>(blueprint, path, "ContainerBlueprint:row_shares")
+            .map(|r| r.iter().map(|s| s.0.0).collect())
+            .unwrap_or_default(),
+    };
+    Item::Container {
+        kind: format!("{:?}", kind[0]),
+        name: name("ContainerBlueprint"),
+        children: child_paths.iter().map(|c| item(blueprint, c)).collect(),
+        active,
+        shares,
+    }
+}
+
+/// The layout of a blueprint, from the viewport's root container.
+pub fn layout(blueprint: &Engine) -> Item {
+    let root: Vec<rerun::blueprint::components::RootContainer> =
+        latest(blueprint, "/viewport", "ViewportBlueprint:root_container").expect("the viewport has a root");
+    let id = root[0].0.bytes.iter().map(|b| format!("{b:02x}")).collect::<String>();
+    let id = format!("{}-{}-{}-{}-{}", &id[0..8], &id[8..12], &id[12..16], &id[16..20], &id[20..32]);
+    item(blueprint, &format!("/container/{id}"))
+}
+
+/// The timeline the blueprint's time panel starts on.
+pub fn timeline(blueprint: &Engine) -> Option<String> {
+    latest::<rerun::blueprint::components::TimelineName>(blueprint, "/time_panel", "TimePanelBlueprint:timeline")
+        .and_then(|t| t.first().map(|t| t.0.as_str().to_owned()))
 }
 
 pub fn entities(engine: &Engine) -> Vec<String> {

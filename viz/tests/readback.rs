@@ -3,8 +3,10 @@
 
 use mujoco_rs::prelude::{MjData, MjModel};
 use std::sync::Arc;
-use viz::read::{column, entities, index_values, num_rows, open, rows, tensor_f64, views};
-use viz::{EpisodeLog, GeomFrame, GeomKind, Recorder, geom_frame, geom_shapes};
+use viz::read::{
+    Item, ViewInfo, column, entities, index_values, latest, layout, num_rows, open, rows, tensor_f64, timeline,
+};
+use viz::{EpisodeLog, GeomFrame, GeomKind, Recorder, actuator_names, geom_frame, geom_shapes};
 
 const SHAPES_XML: &str = r#"
 <mujoco model="shapes">
@@ -91,10 +93,12 @@ fn recording_reads_back_with_layout_archetypes_and_values() {
             let scalars = vec![("loss".to_owned(), 1.5 - it as f64), ("return".to_owned(), 10.0 * it as f64)];
             rec.training(it, 1000 * (it + 1), &scalars).unwrap();
         }
+        let names = ["hip".to_owned(), String::new()];
         rec.episode(&EpisodeLog {
             index: 0,
             control_dt,
             actions: &fx.actions,
+            action_names: &names,
             rewards: &fx.rewards,
             spectra: &fx.spectra,
             frequencies_hz: &fx.freqs,
@@ -106,12 +110,77 @@ fn recording_reads_back_with_layout_archetypes_and_values() {
     }
 
     let (engine, blueprint) = open(&path);
-    let blueprint = blueprint.expect("the default blueprint is in the file");
-    let want: Vec<(String, String)> =
-        [("3D", "/world"), ("BarChart", "/eval"), ("TimeSeries", "/eval"), ("TimeSeries", "/train")]
-            .map(|(c, o)| (c.to_owned(), o.to_owned()))
-            .into();
-    assert_eq!(views(&blueprint), want);
+    let blueprint = blueprint.expect("the layout is in the file");
+
+    // Layout: a training tab (shown first, on the iteration timeline) and a tab for the episode.
+    let root = layout(&blueprint);
+    let Item::Container { kind, children, active, .. } = &root else { panic!("root is a container") };
+    assert_eq!(kind, "Tabs");
+    assert_eq!(children.iter().map(Item::name).collect::<Vec<_>>(), ["training", "episode 0"]);
+    assert_eq!(*active, Some(0));
+    assert_eq!(timeline(&blueprint).as_deref(), Some("iteration"));
+    let training = root.child("training").unwrap();
+    assert!(matches!(training, Item::Container { kind, .. } if kind == "Grid"));
+    let got: Vec<(&str, &str, &[String])> =
+        training.views().iter().map(|v| (v.class.as_str(), v.origin.as_str(), v.contents.as_slice())).collect();
+    assert_eq!(
+        got,
+        [
+            ("TimeSeries", "/train", &["/train/loss".to_owned()][..]),
+            ("TimeSeries", "/train", &["/train/return".to_owned()][..])
+        ],
+        "one plot per training metric"
+    );
+    let episode = root.child("episode 0").unwrap();
+    let views: Vec<&ViewInfo> = episode.views();
+    let summary: Vec<(&str, &str, Vec<&str>)> = views
+        .iter()
+        .map(|v| (v.class.as_str(), v.origin.as_str(), v.contents.iter().map(String::as_str).collect()))
+        .collect();
+    assert_eq!(
+        summary,
+        [
+            ("3D", "/world", vec!["/world/episode_0/**"]),
+            ("TimeSeries", "/eval/episode_0/reward", vec!["/eval/episode_0/reward"]),
+            (
+                "TimeSeries",
+                "/eval/episode_0/actions",
+                vec!["/eval/episode_0/actions/dim_0", "/eval/episode_0/actions/dim_1"]
+            ),
+            (
+                "BarChart",
+                "/eval/episode_0/spectrum",
+                vec!["/eval/episode_0/spectrum/dim_0", "/eval/episode_0/spectrum/dim_1"]
+            ),
+        ]
+    );
+    assert_eq!(views[2].name, "actions 0–1 vs sim_time (s)", "the x axis is named");
+    assert!(views[3].name.ends_with("vs frequency (Hz)"), "{}", views[3].name);
+    // The 3D eye looks at the first solid geom (the floor plane is not the robot), from close by.
+    let eye = format!("{}/EyeControls3D", views[0].path);
+    let target: Vec<rerun::components::Position3D> = latest(&blueprint, &eye, "EyeControls3D:look_target").unwrap();
+    assert_eq!(target[0].0.0, frames[0].pos[1].map(|v| v as f32));
+    let position: Vec<rerun::components::Position3D> = latest(&blueprint, &eye, "EyeControls3D:position").unwrap();
+    let distance = (0..3).map(|a| (position[0].0.0[a] - target[0].0.0[a]).powi(2)).sum::<f32>().sqrt();
+    assert!((1.0..6.0).contains(&distance), "the eye is {distance} m from the robot, not framing the floor");
+    let legend: Vec<rerun::blueprint::components::Corner2D> =
+        latest(&blueprint, &format!("{}/PlotLegend", views[2].path), "PlotLegend:corner").unwrap();
+    assert_eq!(legend[0], rerun::blueprint::components::Corner2D::RightTop);
+    // The legend of the two actions sits above their data (the y range leaves it room); the
+    // single reward has none (its title names it).
+    let visible = |v: &ViewInfo| -> bool {
+        let b: Vec<rerun::components::Visible> =
+            latest(&blueprint, &format!("{}/PlotLegend", v.path), "PlotLegend:visible").unwrap();
+        b[0].0.0
+    };
+    assert!(visible(views[2]) && !visible(views[1]) && !visible(views[3]), "actions: legend; reward, bars: none");
+    let range: Vec<rerun::components::Range1D> =
+        latest(&blueprint, &format!("{}/ScalarAxis", views[2].path), "ScalarAxis:range").unwrap();
+    let [lo, hi] = range[0].0.0;
+    let values = fx.actions.iter().flatten().copied();
+    let (min, max) = values.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    assert!(lo < min && lo > min - 0.1 * (max - min), "{lo} vs data from {min}");
+    assert!(hi > max + 0.4 * (max - min), "{hi}: no room for the legend over the data up to {max}");
 
     // Entity paths.
     let paths = entities(&engine);
@@ -141,6 +210,7 @@ fn recording_reads_back_with_layout_archetypes_and_values() {
     };
     has("/train/loss", "Scalars:scalars", false);
     has("/train/loss", "SeriesLines:names", true);
+    has("/eval/episode_0/actions/dim_0", "SeriesLines:colors", true);
     has("/eval/episode_0/actions/dim_0", "Scalars:scalars", false);
     has("/eval/episode_0/reward", "Scalars:scalars", false);
     has("/eval/episode_0/spectrum/dim_0", "BarChart:values", true);
@@ -188,7 +258,20 @@ fn recording_reads_back_with_layout_archetypes_and_values() {
         assert_eq!(&tensor_f64(&values[0][0]), spectrum, "spectrum dim {j} is the input, bit for bit");
         let abscissa: Vec<Vec<rerun::components::TensorData>> = rows(&engine, &e, "BarChart:abscissa", None);
         assert_eq!(tensor_f64(&abscissa[0][0]), fx.freqs);
+        // Each bar is one bin wide (not rerun's default of 1 Hz): the bins tile the axis.
+        let widths: Vec<Vec<rerun::components::Length>> = rows(&engine, &e, "BarChart:widths", None);
+        let spacing = (fx.freqs[1] - fx.freqs[0]) as f32;
+        assert!((spacing - 100.0 / steps as f32).abs() < 1e-6);
+        assert_eq!(widths[0].iter().map(|w| w.0.0).collect::<Vec<_>>(), vec![spacing; fx.freqs.len()]);
+        // An action dim's bars have its line's colour.
+        let bar: Vec<Vec<rerun::components::Color>> = rows(&engine, &e, "BarChart:color", None);
+        let line: Vec<Vec<rerun::components::Color>> =
+            rows(&engine, &format!("/eval/episode_0/actions/dim_{j}"), "SeriesLines:colors", None);
+        assert_eq!(bar[0], line[0]);
     }
+    let names: Vec<Vec<rerun::components::Name>> =
+        rows(&engine, "/eval/episode_0/actions/dim_0", "SeriesLines:names", None);
+    assert_eq!(names[0][0].0.as_str(), "0 hip", "series named after the actuator");
 
     // Shapes: MuJoCo sizes in the geom's frame.
     let half: Vec<Vec<rerun::components::HalfSize3D>> =
@@ -247,6 +330,8 @@ fn ant_episode_from_the_embedded_task() {
     }
     let spectra = vec![vec![0.25; 7]; act_dim];
     let freqs: Vec<f64> = (0..7).map(|b| b as f64).collect();
+    let names = actuator_names(task.physics().unwrap().model());
+    assert_eq!(names.len(), act_dim);
 
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("nested/ant.rrd");
@@ -257,6 +342,7 @@ fn ant_episode_from_the_embedded_task() {
                 index,
                 control_dt: dt,
                 actions: &actions,
+                action_names: &names,
                 rewards: &rewards,
                 spectra: &spectra,
                 frequencies_hz: &freqs,
@@ -267,7 +353,37 @@ fn ant_episode_from_the_embedded_task() {
         }
         rec.flush().unwrap();
     }
-    let (engine, _) = open(&path);
+    let (engine, blueprint) = open(&path);
+
+    // An evaluation recording: no training tab, a tab per episode (the first shown), the time
+    // panel on sim_time; each episode's 3D view holds that episode alone, its eye on the torso;
+    // the 8 actions in two plots of 4, their spectra likewise.
+    let blueprint = blueprint.expect("the layout is in the file");
+    let root = layout(&blueprint);
+    let Item::Container { children, active, .. } = &root else { panic!("root is a container") };
+    assert_eq!(children.iter().map(Item::name).collect::<Vec<_>>(), ["episode 0", "episode 1"]);
+    assert_eq!(*active, Some(0));
+    assert_eq!(timeline(&blueprint).as_deref(), Some("sim_time"));
+    for k in [0, 1] {
+        let views = root.child(&format!("episode {k}")).unwrap().views();
+        let world: Vec<&&ViewInfo> = views.iter().filter(|v| v.class == "3D").collect();
+        assert_eq!(world.len(), 1);
+        assert_eq!(world[0].contents, [format!("/world/episode_{k}/**")]);
+        let target: Vec<rerun::components::Position3D> =
+            latest(&blueprint, &format!("{}/EyeControls3D", world[0].path), "EyeControls3D:look_target").unwrap();
+        assert_eq!(target[0].0.0, frames[0].pos[1].map(|v| v as f32), "the eye is on the torso");
+        let groups = |class: &str, what: &str| -> Vec<Vec<String>> {
+            views.iter().filter(|v| v.class == class && v.origin.ends_with(what)).map(|v| v.contents.clone()).collect()
+        };
+        let dims = |what: &str, r: std::ops::Range<usize>| -> Vec<String> {
+            r.map(|j| format!("/eval/episode_{k}/{what}/dim_{j}")).collect()
+        };
+        assert_eq!(groups("TimeSeries", "/actions"), [dims("actions", 0..4), dims("actions", 4..8)]);
+        assert_eq!(groups("BarChart", "/spectrum"), [dims("spectrum", 0..4), dims("spectrum", 4..8)]);
+        assert_eq!(groups("TimeSeries", "/reward"), [[format!("/eval/episode_{k}/reward")]]);
+    }
+    assert!(root.views().iter().all(|v| !v.origin.starts_with("/train")), "no training view");
+
     let paths = entities(&engine);
     for k in [0, 1] {
         let floor = format!("/world/episode_{k}/geom_0_floor");
@@ -294,8 +410,7 @@ fn inconsistent_episodes_are_rejected() {
         rewards: &fx.rewards,
         spectra: &fx.spectra,
         frequencies_hz: &fx.freqs,
-        frames: &[],
-        geoms: &[],
+        ..Default::default()
     };
     rec.episode(&ok).unwrap();
     let short = &fx.freqs[1..];
@@ -342,6 +457,68 @@ fn bad_viewer_url_and_missing_viewer_are_errors() {
 }
 
 #[test]
+fn action_dims_are_grouped_by_at_most_four() {
+    use viz::blueprint::action_groups;
+    assert!(action_groups(0).is_empty());
+    assert_eq!(action_groups(1), vec![(0..1)]);
+    assert_eq!(action_groups(4), vec![(0..4)]);
+    assert_eq!(action_groups(6), [0..3, 3..6], "HalfCheetah, Walker2d: one leg each");
+    assert_eq!(action_groups(8), [0..4, 4..8], "Ant: two legs each");
+    let humanoid = action_groups(17);
+    assert_eq!(humanoid.len(), 5);
+    assert!(humanoid.iter().all(|r| (3..=4).contains(&r.len())));
+    assert_eq!(humanoid.last().unwrap().end, 17);
+}
+
+#[test]
+fn the_layout_follows_what_was_logged_across_flushes_and_drop() {
+    let dir = tempfile::tempdir().unwrap();
+    let fx = fixture(8, 1);
+    let ep = |index| EpisodeLog {
+        index,
+        control_dt: 0.05,
+        actions: &fx.actions,
+        rewards: &fx.rewards,
+        spectra: &fx.spectra,
+        frequencies_hz: &fx.freqs,
+        ..Default::default()
+    };
+
+    // Training only, never flushed: the layout is sent when the recorder is dropped.
+    let path = dir.path().join("train.rrd");
+    {
+        let rec = Recorder::to_file(&path, "viz_train_only").unwrap();
+        rec.training(0, 10, &[("loss".to_owned(), 1.0)]).unwrap();
+    }
+    let (_, blueprint) = open(&path);
+    let root = layout(&blueprint.expect("a layout is sent on drop"));
+    assert_eq!(root.views().iter().map(|v| v.contents.clone()).collect::<Vec<_>>(), [["/train/loss"]]);
+
+    // A sweep flushes after each cell: one blueprint, updated to hold every episode, with no
+    // 3D view for an analytic task.
+    let path = dir.path().join("sweep.rrd");
+    {
+        let rec = Recorder::to_file(&path, "viz_sweep").unwrap();
+        rec.training(0, 10, &[("a/loss".to_owned(), 1.0)]).unwrap();
+        rec.episode(&ep(0)).unwrap();
+        rec.flush().unwrap();
+        rec.training(0, 10, &[("b/loss".to_owned(), 2.0)]).unwrap();
+        rec.episode(&ep(1)).unwrap();
+        rec.flush().unwrap();
+    }
+    let (_, blueprint) = open(&path);
+    let root = layout(&blueprint.expect("a layout"));
+    let Item::Container { children, .. } = &root else { panic!("root is a container") };
+    assert_eq!(children.iter().map(Item::name).collect::<Vec<_>>(), ["training", "episode 0", "episode 1"]);
+    let loss = root.child("training").unwrap().views();
+    assert_eq!(loss.len(), 1, "the cells' losses share one plot");
+    assert_eq!(loss[0].contents, ["/train/a/loss", "/train/b/loss"]);
+    let ep1 = root.child("episode 1").unwrap().views();
+    assert!(ep1.iter().all(|v| v.class != "3D"), "no geometry, no 3D view");
+    assert_eq!(ep1.iter().filter(|v| v.class == "BarChart").count(), 1);
+}
+
+#[test]
 fn a_height_field_is_drawn_as_its_terrain_mesh() {
     // 3 rows × 4 columns, x ∈ [−1, 1], y ∈ [−2, 2], elevations scaled by 0.5.
     let xml = r#"<mujoco><asset><hfield name="terrain" nrow="3" ncol="4" size="1 2 0.5 0.1"
@@ -369,6 +546,7 @@ fn a_height_field_is_drawn_as_its_terrain_mesh() {
             frequencies_hz: &[],
             frames: &frames,
             geoms: &shapes,
+            ..Default::default()
         })
         .unwrap();
         rec.flush().unwrap();

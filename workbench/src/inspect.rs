@@ -73,6 +73,7 @@ impl Inspector {
         let probe = tasks::make(task)?;
         let control_dt = probe.spec().control_dt;
         let geoms = probe.physics().map(|d| viz::geom_shapes(d.model())).unwrap_or_default();
+        let action_names = probe.physics().map(|d| viz::actuator_names(d.model())).unwrap_or_default();
         for (k, ep) in eps.iter().enumerate() {
             let spectra = smoothness::spectra(&ep.actions);
             let freqs = smoothness::bin_frequencies(spectra.first().map_or(0, |s| s.len()), 1.0 / control_dt);
@@ -80,6 +81,7 @@ impl Inspector {
                 index: first_index + k,
                 control_dt,
                 actions: &ep.actions,
+                action_names: &action_names,
                 rewards: &ep.rewards,
                 spectra: &spectra,
                 frequencies_hz: &freqs,
