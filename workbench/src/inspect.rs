@@ -77,6 +77,7 @@ impl Inspector {
         let control_dt = probe.spec().control_dt;
         let action_space = probe.spec().action.clone();
         let geoms = probe.physics().map(|d| viz::geom_shapes(d.model())).unwrap_or_default();
+        let action_names = probe.physics().map(|d| viz::actuator_names(d.model())).unwrap_or_default();
         for (k, ep) in eps.iter().enumerate() {
             let signal = eval::convention_actions(&ep.actions, &action_space, self.convention);
             let spectra = self.convention.spectra(&signal);
@@ -85,6 +86,7 @@ impl Inspector {
                 index: first_index + k,
                 control_dt,
                 actions: &ep.actions,
+                action_names: &action_names,
                 rewards: &ep.rewards,
                 spectra: &spectra,
                 frequencies_hz: &freqs,
