@@ -64,13 +64,25 @@ pub struct LipsNetConfig {
 }
 
 /// Where LipsNet sits in the actor (`params.lipsnet.input`, a TOML string).
+///
+/// Default `extractor`, chosen by measurement: Pendulum, 150k steps, the paper's Gymnasium
+/// LipsNet values, CAPS `half_mse`, 100 evaluation episodes per seed, against Vanilla's
+/// −941±23 (seeds 0–2). Returns (Sm as a multiple of Vanilla's):
+/// * `extractor`, seeds 0–2: lipsnet −1040±65 (0.27×), lipsnet_caps −1126±73 (0.13×),
+///   lipsnet_l2c2 −1061±80 (0.33×);
+/// * `obs`: lipsnet −1546 / −1266 (seeds 0, 1), lipsnet_caps −1548, lipsnet_l2c2 −1551 (seed 0):
+///   worse than the ≈ −1200 of runs whose action is nearly constant (CAPS `l2`, Liu-Lipschitz
+///   `weights`), i.e. it learns (almost) nothing (seeds 1–2 of the hybrids were not run).
+///
+/// The paper has −934±445 (1.22×), −737±182 (0.40×), −870±172 (0.83×). Neither placement
+/// reproduces the hybrids beating Vanilla; `extractor` is the one that learns the task.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum LipsNetInput {
     /// f and K take the raw observation; J_f = ∂f/∂obs.
     Obs,
     /// An SB3 `mlp_extractor` (orthogonal gain √2, zero bias) in front; f and K take its latent
-    /// and J_f = ∂f/∂latent: LipsNet replaces `action_net`.
+    /// and J_f = ∂f/∂latent: LipsNet replaces `action_net`. The default.
     #[default]
     Extractor,
 }
@@ -475,7 +487,7 @@ mod tests {
         assert_eq!((cfg.k_init, cfg.lambda, cfg.eps), (1.0, 0.1, 1e-4));
         let mut rng = Rng::seed_from_u64(0);
         let mut ps = ParamStore::new();
-        assert_eq!(cfg.input, LipsNetInput::Extractor);
+        assert_eq!(cfg.input, LipsNetInput::Extractor, "the measured default (see LipsNetInput)");
         assert_eq!((cfg.extractor_hidden.clone(), cfg.extractor_activation), (vec![64, 64], Activation::Tanh));
         let net = LipsNet::new(&mut ps, "pi", IN, OUT, &cfg, &mut rng).unwrap();
         // 2 extractor + 2 f hidden + f out + 1 K hidden + K out, weight and bias each, all
