@@ -45,6 +45,10 @@ pub struct LocalSnConfig {
     /// random projection uᵀWv of random unit u, v, which underestimates σ_max, possibly by a lot
     /// (methods.md §6.1).
     pub warmup_iterations: usize,
+    /// Also spectrally normalise the critic's output layer (SB3's `value_net`). The seed paper
+    /// says only "the output layer"; Takase et al. normalise the policy. Off by default; a
+    /// hypothesis for the paper's Local SN numbers (see results/gymnasium/NOTES.md).
+    pub critic: bool,
 }
 
 impl Default for LocalSnConfig {
@@ -55,6 +59,7 @@ impl Default for LocalSnConfig {
             delta: 1.0,
             power_iterations: 1,
             warmup_iterations: 15,
+            critic: false,
         }
     }
 }

@@ -59,7 +59,7 @@ fn all_twelve_combinations_train_without_nan_and_reload_identically() {
             let x = t.policy.obs_tensor(&obs).unwrap();
             let bits = |p: &Policy| -> (Vec<u32>, Vec<u32>) {
                 let mean: Vec<f32> = p.actor.forward(&x, false).unwrap().flatten_all().unwrap().to_vec1().unwrap();
-                let value: Vec<f32> = p.value(&x).unwrap().to_vec1().unwrap();
+                let value: Vec<f32> = p.value(&x, false).unwrap().to_vec1().unwrap();
                 (mean.iter().map(|v| v.to_bits()).collect(), value.iter().map(|v| v.to_bits()).collect())
             };
             assert_eq!(bits(&t.policy), bits(&loaded), "{label}: reloaded policy differs");

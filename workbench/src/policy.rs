@@ -9,11 +9,15 @@ use std::path::Path;
 
 /// Checkpoint names of non-trainable buffers get this prefix.
 const BUFFER_PREFIX: &str = "buffer.";
+/// ... and the critic's buffers this one after it.
+const CRITIC_PREFIX: &str = "critic.";
 
 pub struct Policy {
     pub actor: ActorMean,
     pub log_std: Var,
-    pub critic: Mlp,
+    /// The value network: a plain MLP, or (with `params.local_sn.critic`) one whose output layer
+    /// is spectrally normalised; the actor-mean enum serves both, as they share their forms.
+    pub critic: ActorMean,
     pub params: ParamStore,
     pub obs_dim: usize,
     pub act_dim: usize,
@@ -36,7 +40,17 @@ impl Policy {
         let mut params = ParamStore::new();
         let actor = ActorMean::new(&mut params, "actor", (obs_dim, act_dim), arch, method, rng)?;
         let log_std = params.add("log_std", vec![cfg.log_std_init as f32; act_dim], &[act_dim])?;
-        let critic = Mlp::new(&mut params, "critic", (obs_dim, &cfg.value_hidden, 1), cfg.value_activation, 1.0, rng)?;
+        let critic = if arch == Architecture::LocalSn && method.local_sn.critic {
+            let sn = methods::local_sn::LocalSnConfig {
+                hidden: cfg.value_hidden.clone(),
+                activation: cfg.value_activation,
+                ..method.local_sn.clone()
+            };
+            ActorMean::LocalSn(methods::local_sn::LocalSn::new(&mut params, "critic", obs_dim, 1, &sn, rng)?)
+        } else {
+            let mlp = Mlp::new(&mut params, "critic", (obs_dim, &cfg.value_hidden, 1), cfg.value_activation, 1.0, rng)?;
+            ActorMean::Mlp(mlp)
+        };
         Ok(Self { actor, log_std, critic, params, obs_dim, act_dim })
     }
 
@@ -45,9 +59,9 @@ impl Policy {
         Tensor::from_slice(obs, (obs.len() / self.obs_dim, self.obs_dim), &Device::Cpu)
     }
 
-    /// `V(s)` as `(B,)`.
-    pub fn value(&self, obs: &Tensor) -> Result<Tensor> {
-        self.critic.forward(obs)?.squeeze(1)
+    /// `V(s)` as `(B,)`; `train` marks a forward of the PPO update (as for the actor).
+    pub fn value(&self, obs: &Tensor, train: bool) -> Result<Tensor> {
+        self.critic.forward(obs, train)?.squeeze(1)
     }
 
     /// Sum over action dimensions of the Gaussian log-density, `(B,)`.
@@ -71,7 +85,8 @@ impl Policy {
     /// Parameters and the actor's buffers, as safetensors.
     pub fn save(&self, path: &Path) -> Result<()> {
         let mut map = self.params.tensors();
-        for (name, values) in self.actor.buffers() {
+        let critic = self.critic.buffers().into_iter().map(|(n, v)| (format!("{CRITIC_PREFIX}{n}"), v));
+        for (name, values) in self.actor.buffers().into_iter().map(|(n, v)| (n.to_string(), v)).chain(critic) {
             let n = values.len();
             map.insert(format!("{BUFFER_PREFIX}{name}"), Tensor::from_vec(values, n, &Device::Cpu)?);
         }
@@ -81,6 +96,43 @@ impl Policy {
     pub fn load(&self, path: &Path) -> Result<()> {
         let map = candle_core::safetensors::load(path, &Device::Cpu)?;
         self.params.load_map(&map)?;
-        self.actor.set_buffers(&|name| map.get(&format!("{BUFFER_PREFIX}{name}")).and_then(|t| t.to_vec1().ok()))
+        self.actor.set_buffers(&|name| map.get(&format!("{BUFFER_PREFIX}{name}")).and_then(|t| t.to_vec1().ok()))?;
+        self.critic.set_buffers(&|name| {
+            map.get(&format!("{BUFFER_PREFIX}{CRITIC_PREFIX}{name}")).and_then(|t| t.to_vec1().ok())
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn local_sn_critic_is_normalised_and_its_buffers_round_trip() {
+        let mut method = MethodParams::default();
+        method.local_sn.critic = true;
+        let cfg = PpoConfig::default();
+        let policy = Policy::new(3, 1, &cfg, Architecture::LocalSn, &method, &mut Rng::seed_from_u64(1)).unwrap();
+        let ActorMean::LocalSn(sn) = &policy.critic else { panic!("the critic is not spectrally normalised") };
+        // Straight after construction (15 warm-up iterations) the output layer has norm 1.
+        let w = sn.normalized_output_weight().unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let norm = w.iter().map(|x| (x * x) as f64).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-3, "‖W_sn‖ = {norm}");
+        // Without the option, and for other architectures, the critic stays a plain MLP.
+        let plain =
+            Policy::new(3, 1, &cfg, Architecture::LocalSn, &MethodParams::default(), &mut Rng::seed_from_u64(1));
+        assert!(matches!(plain.unwrap().critic, ActorMean::Mlp(_)));
+        // Save, then load into a differently seeded policy: the critic's u, v come back.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.safetensors");
+        let x = policy.obs_tensor(&[0.5, -0.2, 3.0]).unwrap();
+        policy.value(&x, true).unwrap(); // a training forward moves u, v
+        policy.save(&path).unwrap();
+        let other = Policy::new(3, 1, &cfg, Architecture::LocalSn, &method, &mut Rng::seed_from_u64(9)).unwrap();
+        other.load(&path).unwrap();
+        assert_eq!(other.critic.buffers(), policy.critic.buffers());
+        let v = |p: &Policy| p.value(&x, false).unwrap().to_vec1::<f32>().unwrap();
+        assert_eq!(v(&other), v(&policy));
     }
 }

@@ -309,7 +309,7 @@ impl Trainer {
         for _ in 0..self.cfg.n_steps {
             let obs = self.policy.obs_tensor(&self.env.obs)?;
             let mean: Vec<f32> = self.policy.actor.forward(&obs, false)?.flatten_all()?.to_vec1()?;
-            let values: Vec<f32> = self.policy.value(&obs)?.to_vec1()?;
+            let values: Vec<f32> = self.policy.value(&obs, false)?.to_vec1()?;
             ro.obs.extend_from_slice(&self.env.obs);
             for e in 0..n_envs {
                 let mut sq = 0f64;
@@ -330,7 +330,7 @@ impl Trainer {
             let mut rewards = step_out.rewards.clone();
             if !truncated.is_empty() {
                 let final_obs = self.policy.obs_tensor(&step_out.final_obs)?;
-                let final_values: Vec<f32> = self.policy.value(&final_obs)?.to_vec1()?;
+                let final_values: Vec<f32> = self.policy.value(&final_obs, false)?.to_vec1()?;
                 for e in truncated {
                     rewards[e] += self.cfg.gamma * final_values[e] as f64;
                 }
@@ -356,7 +356,7 @@ impl Trainer {
             ro.rewards.extend_from_slice(&rewards);
             ro.values.extend_from_slice(&values);
         }
-        let last_values: Vec<f32> = self.policy.value(&self.policy.obs_tensor(&self.env.obs)?)?.to_vec1()?;
+        let last_values: Vec<f32> = self.policy.value(&self.policy.obs_tensor(&self.env.obs)?, false)?.to_vec1()?;
         let (adv, ret) =
             gae(&ro.rewards, &ro.values, &ro.dones, &last_values, n_envs, self.cfg.gamma, self.cfg.gae_lambda);
         ro.advantages = adv;
@@ -387,7 +387,7 @@ impl Trainer {
 
                 let mean = self.policy.actor.forward(&obs, true)?;
                 let log_prob = self.policy.log_prob(&mean, &actions)?;
-                let values = self.policy.value(&obs)?;
+                let values = self.policy.value(&obs, true)?;
                 let advantages = if self.cfg.normalize_advantage { normalize(&advantages)? } else { advantages };
                 let (policy_loss, ratio) =
                     clipped_surrogate(&log_prob, &old_log_prob, &advantages, self.cfg.clip_range)?;
@@ -415,7 +415,7 @@ impl Trainer {
                         }
                         Regularizer::L2c2 => {
                             let critic = &self.policy;
-                            let value_fn = |x: &Tensor| critic.value(x);
+                            let value_fn = |x: &Tensor| critic.value(x, true);
                             // The std is detached: with a state-independent std the Hellinger
                             // term would otherwise reward widening the policy, not smoothing it.
                             let log_std = self.policy.log_std.as_tensor().detach();
