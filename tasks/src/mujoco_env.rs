@@ -11,8 +11,11 @@ use std::sync::{Arc, Mutex, OnceLock};
 pub type Physics = MjData<Arc<MjModel>>;
 
 /// MJCF models written by this project (models/), embedded in the binary.
-pub const MODELS: &[(&str, &str)] =
-    &[("reacher", include_str!("../../models/reacher.xml")), ("ant", include_str!("../../models/ant.xml"))];
+pub const MODELS: &[(&str, &str)] = &[
+    ("reacher", include_str!("../../models/reacher.xml")),
+    ("ant", include_str!("../../models/ant.xml")),
+    ("go1", include_str!("../../models/go1.xml")),
+];
 
 /// The MJCF text of an embedded model.
 pub fn model_xml(name: &str) -> Option<&'static str> {
