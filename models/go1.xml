@@ -17,8 +17,9 @@
   axes as in tasks.md). Each leg body is the URDF link with the fixed children that MuJoCo's
   URDF import would fuse into it: hip = hip link (0.591) + thigh rotor (0.089), thigh = thigh
   link (0.92) + calf rotor (0.089), calf = calf link (0.135862) + foot (0.06); the combined COM
-  and inertia about it were computed with the parallel-axis theorem (principal moments match
-  the tasks.md/Menagerie values). The URDF's hip rotors (fixed to the trunk) are not counted,
+  and inertia about it were computed with the parallel-axis theorem and are written as
+  fullinertia (principal moments: hip 7.341e-4 / 4.684e-4 / 3.987e-4, thigh 4.787e-3 / 4.609e-3 /
+  7.093e-4, calf 1.4977e-3 / 1.4847e-3 / 3.584e-5). The URDF's hip rotors (fixed to the trunk) are not counted,
   as in the reference models: total mass 5.204 + 4 (0.68 + 1.009 + 0.195862) = 12.743448 kg.
 -->
 <mujoco model="go1">
@@ -221,7 +222,11 @@
   </sensor>
 
   <!-- Home: standing, upright; abduction outward as legged_gym (a positive rotation about +x
-       moves a hanging foot toward +y, so the right legs take -0.1), thigh 0.9, calf -1.8. -->
+       moves a hanging foot toward +y, so the right legs take -0.1), thigh 0.9, calf -1.8.
+       Under explicit PD (kd 0.5) it settles at trunk z 0.237 with kp 35 and 0.192 with kp 20,
+       where the rear knees rest on the floor (tasks/tests/go1_model.rs). With Playground's
+       inward signs and kp 35 it settles at 0.2594, against 0.2605 measured for Playground's
+       own model (tasks.md 2.1), a check that these inertias reproduce its dynamics. -->
   <keyframe>
     <key name="home"
          qpos="0 0 0.278 1 0 0 0
