@@ -51,7 +51,7 @@ pub const ACT_DIM: usize = 8;
 impl Ant {
     pub fn new(cfg: AntConfig) -> Result<Self, TaskError> {
         let sim = Sim::new(shared_model("ant", "ant")?, cfg.frame_skip, cfg.max_episode_steps);
-        let spec = sim.spec("ant", OBS_DIM, ACT_DIM, 1.0);
+        let spec = sim.spec("ant", OBS_DIM, ACT_DIM, 1.0, &["reward_forward", "reward_survive", "reward_ctrl"]);
         let torso = sim.body_id("torso");
         Ok(Self { cfg, sim, spec, torso, terms: [0.0; 3] })
     }
@@ -126,8 +126,8 @@ impl Task for Ant {
         StepResult { reward, terminated, truncated: self.sim.limit.tick() }
     }
 
-    fn reward_terms(&self) -> Vec<(&'static str, f64)> {
-        vec![("reward_forward", self.terms[0]), ("reward_survive", self.terms[1]), ("reward_ctrl", self.terms[2])]
+    fn last_reward_terms(&self) -> &[f64] {
+        &self.terms
     }
 
     fn save_state(&self) -> TaskState {

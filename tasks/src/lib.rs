@@ -7,12 +7,16 @@
 
 pub mod ant;
 pub mod mujoco_env;
+pub mod params;
 pub mod pendulum;
 pub mod reacher;
 pub mod registry;
+pub mod robot;
 pub mod vec_env;
+pub mod velocity;
 
-pub use registry::{TaskInfo, make, registry};
+pub use params::TaskParams;
+pub use registry::{TaskInfo, make, make_with, registry};
 pub use vec_env::{VecEnv, VecStep};
 
 /// A box-shaped space: per-dimension inclusive bounds (may be infinite).
@@ -70,6 +74,12 @@ pub struct TaskSpec {
     pub max_episode_steps: usize,
     /// MuJoCo substeps per control step (0 for analytic tasks).
     pub substeps: usize,
+    /// Names of the reward terms, in the order of [`Task::last_reward_terms`]; they sum to the
+    /// reward (before any clip the task documents).
+    pub reward_terms: &'static [&'static str],
+    /// Size of the privileged critic observation ([`Task::critic_observation`]); 0 = the critic
+    /// sees the policy's observation.
+    pub critic_obs_dim: usize,
 }
 
 impl TaskSpec {
@@ -110,8 +120,29 @@ pub trait Task: Send {
     /// task does (Pendulum clips; MuJoCo clamps `ctrl` to `ctrlrange`).
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> StepResult;
 
-    /// The named terms of the last step's reward (they sum to it), for logging and tests.
+    /// The last step's reward terms, in the order of `spec().reward_terms` (no allocation: the
+    /// rollout reads them every step).
+    fn last_reward_terms(&self) -> &[f64] {
+        &[]
+    }
+
+    /// The named terms of the last step's reward, for tests and inspection.
     fn reward_terms(&self) -> Vec<(&'static str, f64)> {
+        self.spec().reward_terms.iter().copied().zip(self.last_reward_terms().iter().copied()).collect()
+    }
+
+    /// The privileged critic observation of the current state (`spec().critic_obs_dim` values);
+    /// tasks without one write nothing.
+    fn critic_observation(&self, _out: &mut [f32]) {}
+
+    /// Task figures of the episode so far, beyond its return (velocity: tracking errors, fall);
+    /// read at the episode's end, before the next reset.
+    fn episode_metrics(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+
+    /// The domain-randomisation draws of the current episode, by name (empty without DR).
+    fn randomization(&self) -> Vec<(String, f64)> {
         Vec::new()
     }
 
@@ -154,6 +185,9 @@ pub struct TaskState {
     pub elapsed: usize,
     /// The dynamic state: Pendulum's (th, thdot), MuJoCo's full integration state.
     pub values: Vec<f64>,
+    /// What a task keeps beyond the simulator (commands, last actions, air times, DR draws).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub extra: Vec<f64>,
 }
 
 /// Errors of the task layer.
@@ -163,6 +197,8 @@ pub enum TaskError {
     UnknownTask { name: String, known: String },
     #[error("MuJoCo could not load the model of task '{task}': {reason}")]
     Model { task: &'static str, reason: String },
+    #[error("task '{task}': bad [task] configuration: {reason}")]
+    Config { task: &'static str, reason: String },
     #[error("saved state does not fit task '{task}': {reason}")]
     State { task: &'static str, reason: String },
 }

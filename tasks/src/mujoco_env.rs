@@ -7,8 +7,9 @@ use rand::SeedableRng;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
-/// The simulation state of one environment. The compiled model is shared between environments.
-pub type Physics = MjData<Arc<MjModel>>;
+/// The simulation of one environment, with its own copy of the compiled model so that domain
+/// randomisation can change this env's masses, friction and gains (`MjData<Arc<_>>` cannot).
+pub type Physics = MjData<Box<MjModel>>;
 
 /// MJCF models written by this project (models/), embedded in the binary.
 pub const MODELS: &[(&str, &str)] = &[
@@ -22,7 +23,7 @@ pub fn model_xml(name: &str) -> Option<&'static str> {
     MODELS.iter().find(|(n, _)| *n == name).map(|(_, xml)| *xml)
 }
 
-/// Compile each embedded model once per process; every environment shares it.
+/// Compile each embedded model once per process; every environment copies it ([`own_copy`]).
 pub fn shared_model(task: &'static str, model: &'static str) -> Result<Arc<MjModel>, TaskError> {
     static CACHE: OnceLock<Mutex<HashMap<&'static str, Arc<MjModel>>>> = OnceLock::new();
     let mut cache = CACHE.get_or_init(Default::default).lock().expect("model cache poisoned");
@@ -35,6 +36,11 @@ pub fn shared_model(task: &'static str, model: &'static str) -> Result<Arc<MjMod
     let compiled = Arc::new(compiled);
     cache.insert(model, compiled.clone());
     Ok(compiled)
+}
+
+/// A model copy this env owns (`mj_copyModel`): bitwise the shared one until changed.
+pub fn own_copy(model: &Arc<MjModel>) -> Box<MjModel> {
+    Box::new(MjModel::clone(model))
 }
 
 /// One MuJoCo environment: simulation data, initial state, frame skip, and the episode's
@@ -53,7 +59,7 @@ pub struct Sim {
 
 impl Sim {
     pub fn new(model: Arc<MjModel>, frame_skip: usize, max_episode_steps: usize) -> Self {
-        let data = MjData::new(model);
+        let data = MjData::new(own_copy(&model));
         let init_qpos = data.qpos().to_vec();
         let init_qvel = data.qvel().to_vec();
         Self {
@@ -68,7 +74,14 @@ impl Sim {
     }
 
     /// The spec of a task on this simulation: unbounded observations, symmetric action bounds.
-    pub fn spec(&self, name: &'static str, obs_dim: usize, act_dim: usize, act_bound: f32) -> TaskSpec {
+    pub fn spec(
+        &self,
+        name: &'static str,
+        obs_dim: usize,
+        act_dim: usize,
+        act_bound: f32,
+        reward_terms: &'static [&'static str],
+    ) -> TaskSpec {
         TaskSpec {
             name,
             observation: BoxSpace::symmetric(obs_dim, f32::INFINITY),
@@ -76,12 +89,14 @@ impl Sim {
             control_dt: self.dt(),
             max_episode_steps: self.limit.max,
             substeps: self.frame_skip,
+            reward_terms,
+            critic_obs_dim: 0,
         }
     }
 
     /// The task state: generator, episode clock and simulation.
     pub fn save_state(&self) -> TaskState {
-        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.save() }
+        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.save(), extra: Vec::new() }
     }
 
     pub fn load_state(&mut self, s: &TaskState, task: &'static str) -> Result<(), TaskError> {
@@ -193,4 +208,19 @@ pub struct GeomPoses {
 
 pub fn geom_poses(data: &Physics) -> GeomPoses {
     GeomPoses { time: data.time(), pos: data.geom_xpos().to_vec(), mat: data.geom_xmat().to_vec() }
+}
+
+/// Address in `sensordata` of a named sensor, or a model error naming it.
+pub fn sensor_adr(model: &MjModel, task: &'static str, name: &str) -> Result<usize, TaskError> {
+    let id = model
+        .name_to_id(MjtObjBase::mjOBJ_SENSOR, name)
+        .ok_or_else(|| TaskError::Model { task, reason: format!("the model has no sensor '{name}'") })?;
+    Ok(model.sensor_adr()[id] as usize)
+}
+
+/// Id of a named object, or a model error naming it.
+pub fn object_id(model: &MjModel, task: &'static str, kind: MjtObjBase, name: &str) -> Result<usize, TaskError> {
+    model
+        .name_to_id(kind, name)
+        .ok_or_else(|| TaskError::Model { task, reason: format!("the model has no {kind:?} '{name}'") })
 }

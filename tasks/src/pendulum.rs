@@ -45,6 +45,8 @@ pub struct Pendulum {
     pub state: [f64; 2],
     rng: TaskRng,
     limit: TimeLimit,
+    /// The last step's three cost terms, negated.
+    terms: [f64; 3],
 }
 
 impl Pendulum {
@@ -56,9 +58,11 @@ impl Pendulum {
             control_dt: cfg.dt,
             max_episode_steps: cfg.max_episode_steps,
             substeps: 0,
+            reward_terms: &["angle", "speed", "torque"],
+            critic_obs_dim: 0,
         };
         let limit = TimeLimit::new(cfg.max_episode_steps);
-        Self { cfg, spec, state: [0.0, 0.0], rng: TaskRng::seed_from_u64(0), limit }
+        Self { cfg, spec, state: [0.0, 0.0], rng: TaskRng::seed_from_u64(0), limit, terms: [0.0; 3] }
     }
 
     /// Set the state directly (Gymnasium: `env.unwrapped.state = ...`) and return the observation.
@@ -83,8 +87,13 @@ pub fn angle_normalize(x: f64) -> f64 {
 
 /// Cost of the pre-step state and the clipped torque (the reward is its negative).
 fn cost(th: f64, thdot: f64, u: f32) -> f64 {
+    cost_terms(th, thdot, u).iter().sum()
+}
+
+/// The angle, speed and torque costs, summed in Gymnasium's order.
+fn cost_terms(th: f64, thdot: f64, u: f32) -> [f64; 3] {
     // numpy keeps `0.001 * u**2` in float32 because `u` is a float32 scalar.
-    angle_normalize(th).powi(2) + 0.1 * thdot.powi(2) + (0.001f32 * (u * u)) as f64
+    [angle_normalize(th).powi(2), 0.1 * thdot.powi(2), (0.001f32 * (u * u)) as f64]
 }
 
 impl Task for Pendulum {
@@ -101,8 +110,12 @@ impl Task for Pendulum {
         self.observe(obs);
     }
 
+    fn last_reward_terms(&self) -> &[f64] {
+        &self.terms
+    }
+
     fn save_state(&self) -> TaskState {
-        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.state.to_vec() }
+        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.state.to_vec(), extra: Vec::new() }
     }
 
     fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
@@ -123,6 +136,7 @@ impl Task for Pendulum {
         let [th, thdot] = self.state;
         let u = action[0].clamp(-c.max_torque, c.max_torque);
         let reward = -cost(th, thdot, u);
+        self.terms = cost_terms(th, thdot, u).map(|c| -c);
         // As in numpy: the torque term is a float32 product, promoted when added to the f64 term.
         let torque_term = (3.0 / (c.m * c.l * c.l)) as f32 * u;
         let accel = 3.0 * c.g / (2.0 * c.l) * th.sin() + torque_term as f64;

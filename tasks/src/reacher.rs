@@ -35,7 +35,7 @@ pub const ACT_DIM: usize = 2;
 impl Reacher {
     pub fn new(cfg: ReacherConfig) -> Result<Self, TaskError> {
         let sim = Sim::new(shared_model("reacher", "reacher")?, cfg.frame_skip, cfg.max_episode_steps);
-        let spec = sim.spec("reacher", OBS_DIM, ACT_DIM, 1.0);
+        let spec = sim.spec("reacher", OBS_DIM, ACT_DIM, 1.0, &["reward_dist", "reward_ctrl"]);
         let (fingertip, target) = (sim.body_id("fingertip"), sim.body_id("target"));
         Ok(Self { sim, spec, fingertip, target, terms: [0.0; 2] })
     }
@@ -115,8 +115,8 @@ impl Task for Reacher {
         StepResult { reward, terminated: false, truncated: self.sim.limit.tick() }
     }
 
-    fn reward_terms(&self) -> Vec<(&'static str, f64)> {
-        vec![("reward_dist", self.terms[0]), ("reward_ctrl", self.terms[1])]
+    fn last_reward_terms(&self) -> &[f64] {
+        &self.terms
     }
 
     fn save_state(&self) -> TaskState {

@@ -3,7 +3,8 @@
 use crate::ant::{Ant, AntConfig};
 use crate::pendulum::{Pendulum, PendulumConfig};
 use crate::reacher::{Reacher, ReacherConfig};
-use crate::{Task, TaskError};
+use crate::velocity::Velocity;
+use crate::{Task, TaskError, TaskParams};
 
 /// One registry entry.
 pub struct TaskInfo {
@@ -16,7 +17,8 @@ pub struct TaskInfo {
     /// Column of the paper's hyperparameter table the task's method defaults come from
     /// (`gymnasium`, `shadow_hand`, `motion_imitation`, `velocity`, `handstand`).
     pub family: &'static str,
-    pub make: fn() -> Result<Box<dyn Task>, TaskError>,
+    /// Build the task from its `[task]` table (`TaskParams::parse` into the task's config).
+    pub make: fn(&TaskParams) -> Result<Box<dyn Task>, TaskError>,
 }
 
 pub fn registry() -> &'static [TaskInfo] {
@@ -27,7 +29,10 @@ pub fn registry() -> &'static [TaskInfo] {
             reference: "Gymnasium Pendulum-v1",
             paper_steps: 150_000,
             family: "gymnasium",
-            make: || Ok(Box::new(Pendulum::new(PendulumConfig::default()))),
+            make: |p| {
+                p.expect_none("pendulum")?;
+                Ok(Box::new(Pendulum::new(PendulumConfig::default())))
+            },
         },
         TaskInfo {
             name: "reacher",
@@ -35,7 +40,10 @@ pub fn registry() -> &'static [TaskInfo] {
             reference: "Gymnasium Reacher-v4",
             paper_steps: 400_000,
             family: "gymnasium",
-            make: || Ok(Box::new(Reacher::new(ReacherConfig::default())?)),
+            make: |p| {
+                p.expect_none("reacher")?;
+                Ok(Box::new(Reacher::new(ReacherConfig::default())?))
+            },
         },
         TaskInfo {
             name: "ant",
@@ -43,7 +51,18 @@ pub fn registry() -> &'static [TaskInfo] {
             reference: "Gymnasium Ant-v4",
             paper_steps: 400_000,
             family: "gymnasium",
-            make: || Ok(Box::new(Ant::new(AntConfig::default())?)),
+            make: |p| {
+                p.expect_none("ant")?;
+                Ok(Box::new(Ant::new(AntConfig::default())?))
+            },
+        },
+        TaskInfo {
+            name: "velocity",
+            summary: "Go1-class quadruped tracks velocity commands, with domain randomisation (MuJoCo)",
+            reference: "legged_gym flat velocity tracking (Rudin et al. 2021) without the action-rate term",
+            paper_steps: 300_000_000,
+            family: "velocity",
+            make: |p| Ok(Box::new(Velocity::from_params(p)?)),
         },
     ]
 }
@@ -60,7 +79,12 @@ pub fn info(name: &str) -> Result<&'static TaskInfo, TaskError> {
         .ok_or_else(|| TaskError::UnknownTask { name: name.to_string(), known: known_names() })
 }
 
-/// Build a task by name.
+/// Build a task by name, with its defaults.
 pub fn make(name: &str) -> Result<Box<dyn Task>, TaskError> {
-    (info(name)?.make)()
+    make_with(&TaskParams::named(name))
+}
+
+/// Build the task a `[task]` table names, with its options.
+pub fn make_with(params: &TaskParams) -> Result<Box<dyn Task>, TaskError> {
+    (info(&params.name)?.make)(params)
 }

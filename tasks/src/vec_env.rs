@@ -2,7 +2,7 @@
 //! as Stable-Baselines3's `VecEnv`: a finished episode's last observation is kept in
 //! `final_obs` (for bootstrapping truncated episodes) and the env restarts at once.
 
-use crate::{Task, TaskError, TaskSpec, registry};
+use crate::{Task, TaskError, TaskParams, TaskSpec, registry};
 use rayon::prelude::*;
 
 pub struct VecEnv {
@@ -10,6 +10,8 @@ pub struct VecEnv {
     spec: TaskSpec,
     /// Current observations, row-major `[n_envs, obs_dim]`.
     pub obs: Vec<f32>,
+    /// Current privileged critic observations, `[n_envs, critic_obs_dim]` (empty without).
+    pub critic_obs: Vec<f32>,
     /// Our own pool: the global rayon pool is kept to one thread for candle (see .cargo/config.toml).
     pool: Option<rayon::ThreadPool>,
 }
@@ -22,12 +24,16 @@ pub struct VecStep {
     pub truncated: Vec<bool>,
     /// Row-major `[n_envs, obs_dim]`; meaningful only for envs whose episode just ended.
     pub final_obs: Vec<f32>,
+    /// The same for the critic observation, `[n_envs, critic_obs_dim]`.
+    pub final_critic_obs: Vec<f32>,
+    /// This step's reward terms, `[n_envs, spec.reward_terms.len()]`.
+    pub terms: Vec<f64>,
 }
 
 impl VecEnv {
-    /// `n` copies of the task `name`; `threads` workers (0 = all cores).
-    pub fn new(name: &str, n: usize, threads: usize) -> Result<Self, TaskError> {
-        let envs = (0..n).map(|_| registry::make(name)).collect::<Result<Vec<_>, _>>()?;
+    /// `n` copies of the task `params` names, with its options; `threads` workers (0 = all cores).
+    pub fn new(params: &TaskParams, n: usize, threads: usize) -> Result<Self, TaskError> {
+        let envs = (0..n).map(|_| registry::make_with(params)).collect::<Result<Vec<_>, _>>()?;
         Ok(Self::from_tasks(envs, threads))
     }
 
@@ -40,7 +46,8 @@ impl VecEnv {
         let pool =
             parallel.then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("env thread pool"));
         let obs = vec![0.0; envs.len() * spec.obs_dim()];
-        Self { envs, spec, obs, pool }
+        let critic_obs = vec![0.0; envs.len() * spec.critic_obs_dim];
+        Self { envs, spec, obs, critic_obs, pool }
     }
 
     pub fn spec(&self) -> &TaskSpec {
@@ -66,17 +73,42 @@ impl VecEnv {
         for ((env, obs), seed) in self.envs.iter_mut().zip(self.obs.chunks_mut(d)).zip(seeds) {
             env.reset(Some(*seed), obs);
         }
+        self.refresh_critic_obs();
         &self.obs
+    }
+
+    fn refresh_critic_obs(&mut self) {
+        let c = self.spec.critic_obs_dim;
+        if c > 0 {
+            for (env, out) in self.envs.iter().zip(self.critic_obs.chunks_mut(c)) {
+                env.critic_observation(out);
+            }
+        }
     }
 
     /// Step every env with its row of `actions` (`[n_envs, act_dim]`), resetting finished ones.
     pub fn step(&mut self, actions: &[f32], out: &mut VecStep) {
         let (n, d, a) = (self.envs.len(), self.spec.obs_dim(), self.spec.act_dim());
+        let (c, k) = (self.spec.critic_obs_dim, self.spec.reward_terms.len());
         assert_eq!(actions.len(), n * a, "actions must be [n_envs, act_dim]");
         out.rewards.resize(n, 0.0);
         out.terminated.resize(n, false);
         out.truncated.resize(n, false);
         out.final_obs.resize(n * d, 0.0);
+        out.final_critic_obs.resize(n * c, 0.0);
+        out.terms.resize(n * k, 0.0);
+        let step_one = |env: &mut Box<dyn Task>, obs: &mut [f32], act: &[f32], fin: &mut [f32], slot: &mut EnvSlot| {
+            let r = env.step(act, obs);
+            slot.terms.copy_from_slice(env.last_reward_terms());
+            if r.done() {
+                fin.copy_from_slice(obs);
+                env.critic_observation(&mut slot.final_critic);
+                env.reset(None, obs);
+            }
+            env.critic_observation(&mut slot.critic);
+            r
+        };
+        let mut slots: Vec<EnvSlot> = (0..n).map(|_| EnvSlot::new(c, k)).collect();
         let results: Vec<crate::StepResult> = match &self.pool {
             Some(pool) => pool.install(|| {
                 self.envs
@@ -84,7 +116,8 @@ impl VecEnv {
                     .zip(self.obs.par_chunks_mut(d))
                     .zip(actions.par_chunks(a))
                     .zip(out.final_obs.par_chunks_mut(d))
-                    .map(|(((env, obs), act), fin)| step_and_autoreset(env.as_mut(), obs, act, fin))
+                    .zip(slots.par_iter_mut())
+                    .map(|((((env, obs), act), fin), slot)| step_one(env, obs, act, fin, slot))
                     .collect()
             }),
             None => self
@@ -93,13 +126,21 @@ impl VecEnv {
                 .zip(self.obs.chunks_mut(d))
                 .zip(actions.chunks(a))
                 .zip(out.final_obs.chunks_mut(d))
-                .map(|(((env, obs), act), fin)| step_and_autoreset(env.as_mut(), obs, act, fin))
+                .zip(slots.iter_mut())
+                .map(|((((env, obs), act), fin), slot)| step_one(env, obs, act, fin, slot))
                 .collect(),
         };
-        for (i, r) in results.iter().enumerate() {
+        for (i, (r, slot)) in results.iter().zip(&slots).enumerate() {
             out.rewards[i] = r.reward;
             out.terminated[i] = r.terminated;
             out.truncated[i] = r.truncated;
+            out.terms[i * k..(i + 1) * k].copy_from_slice(&slot.terms);
+            if c > 0 {
+                self.critic_obs[i * c..(i + 1) * c].copy_from_slice(&slot.critic);
+                if r.done() {
+                    out.final_critic_obs[i * c..(i + 1) * c].copy_from_slice(&slot.final_critic);
+                }
+            }
         }
     }
 
@@ -119,6 +160,7 @@ impl VecEnv {
             env.load_state(s)?;
         }
         self.obs.copy_from_slice(obs);
+        self.refresh_critic_obs();
         Ok(())
     }
 
@@ -128,12 +170,15 @@ impl VecEnv {
     }
 }
 
-/// One env step; a finished episode leaves its last observation in `final_obs` and restarts.
-fn step_and_autoreset(env: &mut dyn Task, obs: &mut [f32], action: &[f32], final_obs: &mut [f32]) -> crate::StepResult {
-    let r = env.step(action, obs);
-    if r.done() {
-        final_obs.copy_from_slice(obs);
-        env.reset(None, obs);
+/// What one env's step writes besides its observation rows.
+struct EnvSlot {
+    terms: Vec<f64>,
+    critic: Vec<f32>,
+    final_critic: Vec<f32>,
+}
+
+impl EnvSlot {
+    fn new(critic_dim: usize, n_terms: usize) -> Self {
+        Self { terms: vec![0.0; n_terms], critic: vec![0.0; critic_dim], final_critic: vec![0.0; critic_dim] }
     }
-    r
 }

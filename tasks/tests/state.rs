@@ -3,7 +3,7 @@
 #[test]
 fn every_task_resumes_bitwise_from_a_saved_state() {
     for info in tasks::registry() {
-        let mut a = (info.make)().unwrap();
+        let mut a = (info.make)(&tasks::TaskParams::named(info.name)).unwrap();
         let act = a.spec().act_dim();
         let action = |t: usize| -> Vec<f32> { (0..act).map(|j| ((t * 7 + j * 3) as f32 * 0.37).sin()).collect() };
         a.reset_obs(Some(42));
@@ -11,7 +11,7 @@ fn every_task_resumes_bitwise_from_a_saved_state() {
             a.step_obs(&action(t));
         }
         let saved = a.save_state();
-        let mut b = (info.make)().unwrap();
+        let mut b = (info.make)(&tasks::TaskParams::named(info.name)).unwrap();
         b.reset_obs(Some(7)); // a different episode, overwritten by the restore
         b.load_state(&saved).unwrap();
         // Run past the time limit so resets (which draw from the restored generator) are covered.

@@ -23,8 +23,13 @@ fn params_bytes(t: &Trainer) -> Vec<Vec<u32>> {
 fn identical_runs_are_bitwise_equal_and_seeds_differ() {
     for task in ["pendulum", "reacher"] {
         let run = |seed| {
-            let mut t =
-                Trainer::new(task, PpoConfig { n_envs: 2, ..small() }, methods::Method::vanilla(), seed).unwrap();
+            let mut t = Trainer::new(
+                &tasks::TaskParams::named(task),
+                PpoConfig { n_envs: 2, ..small() },
+                methods::Method::vanilla(),
+                seed,
+            )
+            .unwrap();
             let metrics = t.run(1024, &mut |_, _| Ok(())).unwrap();
             let losses: Vec<u64> = metrics.iter().map(|m| m.loss.to_bits()).collect();
             (params_bytes(&t), losses)
@@ -38,10 +43,12 @@ fn identical_runs_are_bitwise_equal_and_seeds_differ() {
 #[test]
 fn vanilla_ppo_on_pendulum_clearly_beats_a_random_policy() {
     // SB3 defaults, the paper's 150k-step budget, seed 0 (about 20 s in release).
-    let mut trainer = Trainer::new("pendulum", PpoConfig::default(), methods::Method::vanilla(), 0).unwrap();
+    let mut trainer =
+        Trainer::new(&tasks::TaskParams::named("pendulum"), PpoConfig::default(), methods::Method::vanilla(), 0)
+            .unwrap();
     trainer.run(150_000, &mut |_, _| Ok(())).unwrap();
     let episodes = 20;
-    let trained = eval::evaluate(&trainer.policy, "pendulum", 0, episodes).unwrap();
+    let trained = eval::evaluate(&trainer.policy, &tasks::TaskParams::named("pendulum"), 0, episodes).unwrap();
 
     // A uniform random policy on the same evaluation seeds.
     let mut task = tasks::make("pendulum").unwrap();
@@ -76,17 +83,17 @@ fn a_run_resumed_from_a_checkpoint_ends_bitwise_like_an_uninterrupted_one() {
         let cfg = PpoConfig { n_envs: 2, n_steps: 64, ..small() };
         let method = methods::Method::new(method, methods::MethodParams::default()).unwrap().0;
         let total = 6 * 128;
-        let mut straight = Trainer::new(task, cfg.clone(), method.clone(), 3).unwrap();
+        let mut straight = Trainer::new(&tasks::TaskParams::named(task), cfg.clone(), method.clone(), 3).unwrap();
         let all = straight.run(total, &mut |_, _| Ok(())).unwrap();
 
-        let mut first = Trainer::new(task, cfg.clone(), method.clone(), 3).unwrap();
+        let mut first = Trainer::new(&tasks::TaskParams::named(task), cfg.clone(), method.clone(), 3).unwrap();
         first.run(3 * 128, &mut |_, _| Ok(())).unwrap();
         let dir = tmp.path().join(task);
         first.save_checkpoint(&dir).unwrap();
         drop(first);
         // A fresh process would build the trainer from the config (another seed: everything
         // that matters must come from the checkpoint).
-        let mut resumed = Trainer::new(task, cfg, method, 999).unwrap();
+        let mut resumed = Trainer::new(&tasks::TaskParams::named(task), cfg, method, 999).unwrap();
         resumed.load_checkpoint(&dir).unwrap();
         let rest = resumed.run(total, &mut |_, _| Ok(())).unwrap();
 

@@ -20,7 +20,7 @@ fn all_twelve_combinations_train_without_nan_and_reload_identically() {
         for r in Regularizer::ALL {
             let label = format!("{}+{}", a.name(), r.name());
             let m = method(a, r);
-            let mut t = Trainer::new("pendulum", small(), m.clone(), 1).unwrap();
+            let mut t = Trainer::new(&tasks::TaskParams::named("pendulum"), small(), m.clone(), 1).unwrap();
             let metrics = t.run(3 * 256, &mut |_, _| Ok(())).unwrap();
             for it in &metrics {
                 assert!(it.loss.is_finite() && it.policy_loss.is_finite(), "{label}: non-finite loss");
@@ -75,7 +75,9 @@ fn all_twelve_combinations_train_without_nan_and_reload_identically() {
 fn successor_pairs_for_caps_never_cross_an_episode_boundary() {
     // 2 envs × 300 steps with 200-step episodes: every env crosses a boundary.
     let cfg = PpoConfig { n_steps: 300, n_envs: 2, ..small() };
-    let mut t = Trainer::new("pendulum", cfg, method(Architecture::Mlp, Regularizer::Caps), 0).unwrap();
+    let mut t =
+        Trainer::new(&tasks::TaskParams::named("pendulum"), cfg, method(Architecture::Mlp, Regularizer::Caps), 0)
+            .unwrap();
     let ro = t.collect_rollout().unwrap();
     let (n, d, envs) = (ro.dones.len(), 3, 2);
     let mut boundaries = 0;

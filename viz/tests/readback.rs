@@ -70,7 +70,7 @@ fn shapes_of_a_model_follow_mujoco_sizes() {
 fn recording_reads_back_with_layout_archetypes_and_values() {
     let model = Arc::new(MjModel::from_xml_string(SHAPES_XML).unwrap());
     let shapes = geom_shapes(&model);
-    let mut data: tasks::mujoco_env::Physics = MjData::new(model.clone());
+    let mut data: tasks::mujoco_env::Physics = MjData::new(Box::new((*model).clone()));
     let steps = 9;
     let frames: Vec<GeomFrame> = (0..steps)
         .map(|_| {
@@ -529,7 +529,7 @@ fn a_height_field_is_drawn_as_its_terrain_mesh() {
     assert_eq!(shapes[0].kind, GeomKind::HeightField);
     let (nrow, ncol, z) = shapes[0].terrain.clone().expect("the grid is read from the model");
     assert_eq!((nrow, ncol, z.len()), (3, 4, 12));
-    let data = MjData::new(model.clone());
+    let data: tasks::mujoco_env::Physics = MjData::new(Box::new((*model).clone()));
     let frames = vec![geom_frame(&data)];
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("hfield.rrd");

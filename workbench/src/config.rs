@@ -12,8 +12,9 @@ use std::path::Path;
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainConfig {
-    /// Registered task name (`workbench tasks`).
-    pub task: String,
+    /// The task: a registered name (`workbench tasks`), or a `[task]` table with `name` and
+    /// the task's own options (`domain_randomization = false`, `[task.commands]`, ...).
+    pub task: tasks::TaskParams,
     /// Method name (`workbench methods`).
     pub method: String,
     pub seed: u64,
@@ -32,7 +33,7 @@ pub struct TrainConfig {
 impl Default for TrainConfig {
     fn default() -> Self {
         Self {
-            task: "pendulum".into(),
+            task: tasks::TaskParams::named("pendulum"),
             method: "vanilla".into(),
             seed: 0,
             total_timesteps: 150_000,
@@ -75,7 +76,8 @@ impl TrainConfig {
     }
 
     pub fn validate(&self) -> Result<()> {
-        tasks::registry::info(&self.task).map_err(|e| anyhow::anyhow!("task: {e}"))?;
+        // Building the task checks its options (a few ms for a MuJoCo model).
+        tasks::make_with(&self.task).map_err(|e| anyhow::anyhow!("task: {e}"))?;
         self.resolved_method()?;
         if self.total_timesteps == 0 {
             bail!("total_timesteps must be at least 1");
@@ -98,7 +100,13 @@ impl TrainConfig {
 
 /// The paper's hyperparameters for the task's family, under whatever `params` the user set.
 fn fill_params_from_paper(table: &mut toml::Table) -> Result<()> {
-    let task = table.get("task").and_then(|t| t.as_str()).unwrap_or("pendulum").to_string();
+    let task = match table.get("task") {
+        Some(toml::Value::Table(t)) => t.get("name").and_then(|n| n.as_str()),
+        Some(t) => t.as_str(),
+        None => None,
+    }
+    .unwrap_or("pendulum")
+    .to_string();
     let Ok(info) = tasks::registry::info(&task) else {
         return Ok(()); // validation names the unknown task
     };
@@ -136,6 +144,14 @@ fn apply_override(table: &mut toml::Table, item: &str) -> Result<()> {
         Err(_) => toml::Value::String(raw.to_string()),
     };
     let mut parts: Vec<&str> = key.trim().split('.').collect();
+    // `task = "velocity"` becomes `[task] name = "velocity"` once an option reaches into it.
+    if parts.len() > 1
+        && parts[0] == "task"
+        && let Some(toml::Value::String(name)) = table.get("task")
+    {
+        let name = toml::Value::String(name.clone());
+        table.insert("task".into(), toml::Value::Table(toml::Table::from_iter([("name".to_string(), name)])));
+    }
     let last = parts.pop().filter(|k| !k.is_empty()).with_context(|| format!("override '{item}' has an empty key"))?;
     let mut cur = table;
     for p in parts {
@@ -157,7 +173,7 @@ mod tests {
     fn overrides_reach_nested_fields_and_typos_are_named() {
         let cfg =
             TrainConfig::resolve(None, &["ppo.n_steps=512".into(), "task=reacher".into(), "seed=3".into()]).unwrap();
-        assert_eq!((cfg.ppo.n_steps, cfg.task.as_str(), cfg.seed), (512, "reacher", 3));
+        assert_eq!((cfg.ppo.n_steps, cfg.task.name.as_str(), cfg.seed), (512, "reacher", 3));
         let err = TrainConfig::resolve(None, &["ppo.n_step=512".into()]).unwrap_err().to_string();
         assert!(err.contains("n_step"), "{err}");
         let err = TrainConfig::from_toml("seed = 1\n[ppo]\nbatchsize = 3\n", "x.toml").unwrap_err().to_string();
@@ -179,6 +195,22 @@ mod tests {
                 .unwrap();
         assert_eq!(m.regularizer, methods::Regularizer::L2c2);
         assert_eq!(warnings.len(), 1, "λ_lower = 0 turns L2C2 off and must warn");
+    }
+
+    #[test]
+    fn task_options_come_from_overrides_or_a_table_and_typos_are_named() {
+        let set = |items: &[&str]| TrainConfig::resolve(None, &items.iter().map(|s| s.to_string()).collect::<Vec<_>>());
+        let cfg =
+            set(&["task=velocity", "task.domain_randomization=false", "task.commands.lin_vel_y=[0.0, 0.0]"]).unwrap();
+        assert_eq!(cfg.task.name, "velocity");
+        assert_eq!(cfg.task.options["domain_randomization"], toml::Value::Boolean(false));
+        assert_eq!(TrainConfig::from_toml(&cfg.to_toml(), "t").unwrap(), cfg, "{}", cfg.to_toml());
+        let from_file = TrainConfig::from_toml("[task]\nname = \"velocity\"\nepisode_s = 5.0\n", "f").unwrap();
+        assert_eq!(from_file.task.options["episode_s"], toml::Value::Float(5.0));
+        let err = set(&["task=velocity", "task.domain_randomisation=false"]).unwrap_err().to_string();
+        assert!(err.contains("domain_randomisation"), "{err}");
+        let err = set(&["task=ant", "task.episode_s=5.0"]).unwrap_err().to_string();
+        assert!(err.contains("task.episode_s"), "{err}");
     }
 
     #[test]

@@ -8,7 +8,7 @@ use crate::smoothness::{Convention, Trajectory};
 use anyhow::Result;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use tasks::Task;
+use tasks::{Task, TaskParams};
 
 /// One evaluation episode.
 #[derive(Debug, Clone)]
@@ -21,6 +21,8 @@ pub struct Episode {
     pub rewards: Vec<f64>,
     /// Geom poses after each step (only when recorded, and only for MuJoCo tasks).
     pub frames: Vec<tasks::mujoco_env::GeomPoses>,
+    /// The task's own figures of the episode (`Task::episode_metrics`), read at its end.
+    pub metrics: Vec<(&'static str, f64)>,
 }
 
 /// The figures of an evaluation; the JSON keys are part of the CLI contract.
@@ -46,6 +48,10 @@ pub struct EvalSummary {
     pub median_length: usize,
     pub returns: Vec<f64>,
     pub lengths: Vec<usize>,
+    /// Means over episodes of the task's own figures (velocity: `vx_error`, `fall`, ...);
+    /// NaN episode values (nothing to measure) are left out of a mean.
+    #[serde(default)]
+    pub task_metrics: std::collections::BTreeMap<String, f64>,
 }
 
 fn nan() -> f64 {
@@ -73,14 +79,14 @@ pub fn mean_std(x: &[f64]) -> (f64, f64) {
 
 /// Run `episodes` deterministic episodes of `task_name` for the run seeded `seed`. The envs of
 /// one batch step in lockstep so the policy runs batched and the physics in parallel.
-pub fn run_episodes(policy: &Policy, task_name: &str, seed: u64, episodes: usize) -> Result<Vec<Episode>> {
-    run_episodes_recorded(policy, task_name, seed, episodes, false)
+pub fn run_episodes(policy: &Policy, task: &TaskParams, seed: u64, episodes: usize) -> Result<Vec<Episode>> {
+    run_episodes_recorded(policy, task, seed, episodes, false)
 }
 
 /// [`run_episodes`], keeping the geom poses of every step when `record_frames` (for viewers).
 pub fn run_episodes_recorded(
     policy: &Policy,
-    task_name: &str,
+    task: &TaskParams,
     seed: u64,
     episodes: usize,
     record_frames: bool,
@@ -91,7 +97,7 @@ pub fn run_episodes_recorded(
     let mut out = Vec::with_capacity(episodes);
     for start in (0..episodes).step_by(batch) {
         let ids: Vec<usize> = (start..(start + batch).min(episodes)).collect();
-        let mut tasks: Vec<Box<dyn Task>> = ids.iter().map(|_| tasks::make(task_name)).collect::<Result<_, _>>()?;
+        let mut tasks: Vec<Box<dyn Task>> = ids.iter().map(|_| tasks::make_with(task)).collect::<Result<_, _>>()?;
         let spec = tasks[0].spec().clone();
         let (d, a) = (spec.obs_dim(), spec.act_dim());
         let mut obs = vec![0f32; ids.len() * d];
@@ -101,7 +107,14 @@ pub fn run_episodes_recorded(
             .map(|(&k, (t, o))| {
                 let s = seeds::eval_episode_seed(seed, k);
                 t.reset(Some(s), o);
-                Episode { seed: s, ret: 0.0, actions: Vec::new(), rewards: Vec::new(), frames: Vec::new() }
+                Episode {
+                    seed: s,
+                    ret: 0.0,
+                    actions: Vec::new(),
+                    rewards: Vec::new(),
+                    frames: Vec::new(),
+                    metrics: Vec::new(),
+                }
             })
             .collect();
         let mut alive = vec![true; ids.len()];
@@ -127,6 +140,9 @@ pub fn run_episodes_recorded(
                         if let Some(data) = t.physics().filter(|_| record_frames) {
                             ep.frames.push(tasks::mujoco_env::geom_poses(data));
                         }
+                        if r.done() {
+                            ep.metrics = t.episode_metrics();
+                        }
                         *live = !r.done();
                     })
             });
@@ -149,6 +165,15 @@ pub fn summarize(task: &str, episodes: &[Episode], action: &tasks::BoxSpace) -> 
     let (return_mean, return_std) = mean_std(&returns);
     let (sm_mean, sm_std) = mean_std(&sm);
     let (sm_caps_mean, sm_caps_std) = mean_std(&sm_caps);
+    let mut task_metrics = std::collections::BTreeMap::new();
+    for (name, _) in episodes.first().map(|e| e.metrics.clone()).unwrap_or_default() {
+        let values: Vec<f64> = episodes
+            .iter()
+            .filter_map(|e| e.metrics.iter().find(|(n, _)| *n == name).map(|(_, v)| *v))
+            .filter(|v| !v.is_nan())
+            .collect();
+        task_metrics.insert(name.to_string(), mean_std(&values).0);
+    }
     EvalSummary {
         task: task.to_string(),
         episodes: episodes.len(),
@@ -163,6 +188,7 @@ pub fn summarize(task: &str, episodes: &[Episode], action: &tasks::BoxSpace) -> 
         median_length,
         returns,
         lengths,
+        task_metrics,
     }
 }
 
@@ -171,7 +197,7 @@ pub fn convention_actions(actions: &Trajectory, action: &tasks::BoxSpace, conven
     actions.iter().map(|row| convention.signal(row, &action.low, &action.high)).collect()
 }
 
-pub fn evaluate(policy: &Policy, task: &str, seed: u64, episodes: usize) -> Result<EvalSummary> {
-    let action = tasks::make(task)?.spec().action.clone();
-    Ok(summarize(task, &run_episodes(policy, task, seed, episodes)?, &action))
+pub fn evaluate(policy: &Policy, task: &TaskParams, seed: u64, episodes: usize) -> Result<EvalSummary> {
+    let action = tasks::make_with(task)?.spec().action.clone();
+    Ok(summarize(&task.name, &run_episodes(policy, task, seed, episodes)?, &action))
 }

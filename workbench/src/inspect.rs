@@ -60,20 +60,26 @@ impl Inspector {
 
     /// Run `episodes` deterministic evaluation episodes with frames and log each one, numbered
     /// from `first_index` (a sweep recording numbers the episodes of all its cells in turn).
-    pub fn episodes(&self, policy: &Policy, task: &str, seed: u64, episodes: usize) -> Result<EvalSummary> {
+    pub fn episodes(
+        &self,
+        policy: &Policy,
+        task: &tasks::TaskParams,
+        seed: u64,
+        episodes: usize,
+    ) -> Result<EvalSummary> {
         self.episodes_from(policy, task, seed, episodes, 0)
     }
 
     pub fn episodes_from(
         &self,
         policy: &Policy,
-        task: &str,
+        task: &tasks::TaskParams,
         seed: u64,
         episodes: usize,
         first_index: usize,
     ) -> Result<EvalSummary> {
         let eps = eval::run_episodes_recorded(policy, task, seed, episodes, true)?;
-        let probe = tasks::make(task)?;
+        let probe = tasks::make_with(task)?;
         let control_dt = probe.spec().control_dt;
         let action_space = probe.spec().action.clone();
         let geoms = probe.physics().map(|d| viz::geom_shapes(d.model())).unwrap_or_default();
@@ -95,7 +101,7 @@ impl Inspector {
             })?;
         }
         self.rec.flush()?;
-        Ok(eval::summarize(task, &eps, &action_space))
+        Ok(eval::summarize(&task.name, &eps, &action_space))
     }
 
     /// A finished cell's training curve from its metrics.csv, as `train/<label>/<metric>`.

@@ -286,6 +286,7 @@ fn real_main() -> Result<()> {
         Command::Rollout { task, seed, actions, out } => rollout_cmd(&task, seed, &actions, &out)?,
         Command::Perf { task, iterations, n_envs, update_cost } => {
             let cfg = PpoConfig { n_envs, ..PpoConfig::default() };
+            let task = tasks::TaskParams::named(&task);
             if update_cost {
                 let presets: Vec<&str> = methods::method::PRESETS.iter().map(|p| p.0).collect();
                 let costs = perf::update_costs(&task, cfg, &presets, iterations.max(1))?;
@@ -368,7 +369,7 @@ fn real_main() -> Result<()> {
         Command::Tasks => {
             println!("{:<10} {:>4} {:>4} {:>8} {:>6}  reference / summary", "task", "obs", "act", "dt [s]", "steps");
             for info in tasks::registry() {
-                let spec = (info.make)()?.spec().clone();
+                let spec = (info.make)(&tasks::TaskParams::named(info.name))?.spec().clone();
                 println!(
                     "{:<10} {:>4} {:>4} {:>8.4} {:>6}  {}: {}",
                     info.name,
@@ -456,7 +457,8 @@ fn inspect_sweep(ins: &Inspector, out: &Path) -> Result<()> {
         for (i, c) in cells.iter().enumerate() {
             eprintln!("logging {} {} s{} (episodes {} and {})", c.task, c.method, c.seed, 2 * i, 2 * i + 1);
             ins.training_history(&format!("{}/{}/s{}", c.task, c.method, c.seed), &c.dir.join(run::METRICS))?;
-            ins.episodes_from(&run::load(&c.dir)?.policy, &c.task, c.seed, 2, 2 * i)?;
+            let loaded = run::load(&c.dir)?;
+            ins.episodes_from(&loaded.policy, &loaded.config.task, c.seed, 2, 2 * i)?;
         }
         ins.flush()
     }

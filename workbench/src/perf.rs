@@ -27,11 +27,11 @@ pub struct PerfReport {
     pub iterations: usize,
 }
 
-pub fn run(task: &str, cfg: PpoConfig, iterations: usize) -> Result<PerfReport> {
+pub fn run(task: &tasks::TaskParams, cfg: PpoConfig, iterations: usize) -> Result<PerfReport> {
     let mut trainer = Trainer::new(task, cfg.clone(), methods::Method::vanilla(), 0)?;
     let spec = trainer.env.spec().clone();
     if spec.substeps == 0 {
-        bail!("task '{task}' is analytic (no MuJoCo physics to compare with); pick a MuJoCo task");
+        bail!("task '{}' is analytic (no MuJoCo physics to compare with); pick a MuJoCo task", task.name);
     }
     trainer.iterate()?; // warm up allocations and caches
     // The raw measurement replays exactly the controls the policy applied, from the same
@@ -56,7 +56,7 @@ pub fn run(task: &str, cfg: PpoConfig, iterations: usize) -> Result<PerfReport> 
     let raw = raw_physics_rate(start_states, &controls, spec.act_dim(), spec.substeps, threads)?;
     let train = steps as f64 / train_time;
     Ok(PerfReport {
-        task: task.to_string(),
+        task: task.name.clone(),
         n_envs: cfg.n_envs,
         threads,
         substeps: spec.substeps,
@@ -107,7 +107,12 @@ pub struct UpdateCost {
 }
 
 /// Time `repeats` updates of each preset on the same task, after one warm-up update each.
-pub fn update_costs(task: &str, cfg: PpoConfig, presets: &[&str], repeats: usize) -> Result<Vec<UpdateCost>> {
+pub fn update_costs(
+    task: &tasks::TaskParams,
+    cfg: PpoConfig,
+    presets: &[&str],
+    repeats: usize,
+) -> Result<Vec<UpdateCost>> {
     let mut out: Vec<UpdateCost> = Vec::new();
     for name in presets {
         let (method, _) = methods::Method::new(name, methods::MethodParams::default()).map_err(anyhow::Error::msg)?;

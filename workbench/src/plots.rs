@@ -655,7 +655,7 @@ fn episode_spectrum(cell: &CellResult, rate_hz: f64, convention: Convention) -> 
     let loaded = crate::run::load(&cell.dir)?;
     let episodes = crate::eval::run_episodes(&loaded.policy, &loaded.config.task, loaded.config.seed, 1)?;
     let Some(episode) = episodes.first() else { bail!("the evaluation produced no episode") };
-    let action = tasks::make(&loaded.config.task)?.spec().action.clone();
+    let action = tasks::make_with(&loaded.config.task)?.spec().action.clone();
     let per_dim = convention.spectra(&crate::eval::convention_actions(&episode.actions, &action, convention));
     let bins = per_dim.first().map_or(0, Vec::len);
     if bins == 0 {

@@ -139,6 +139,10 @@ pub struct IterationMetrics {
     pub fps: f64,
     /// MuJoCo instability warnings raised during this iteration's rollout.
     pub physics_warnings: u64,
+    /// `reward/<term>`: each reward term's per-episode sum, averaged over the same last 100
+    /// finished episodes as `ep_return_mean` (NaN before the first one ends).
+    #[serde(flatten)]
+    pub reward_terms: BTreeMap<String, f64>,
     /// The method's terms as they enter the loss (weighted: `caps_temporal`, `l2c2_actor`,
     /// `lipsnet_k_loss`, ...) and its statistics (`lipsnet_k_mean`, `sn_sigma`, ...).
     #[serde(flatten)]
@@ -239,6 +243,60 @@ pub struct EpisodeLog {
     pub finished: usize,
     pub running_return: Vec<f64>,
     pub running_len: Vec<usize>,
+    /// Per-episode sums of the reward terms: the running ones `[n_envs, n_terms]` and those of
+    /// the episodes in `recent`.
+    #[serde(default)]
+    pub running_terms: Vec<f64>,
+    #[serde(default)]
+    pub recent_terms: std::collections::VecDeque<Vec<f64>>,
+}
+
+impl EpisodeLog {
+    fn new(n_envs: usize, n_terms: usize) -> Self {
+        Self {
+            running_return: vec![0.0; n_envs],
+            running_len: vec![0; n_envs],
+            running_terms: vec![0.0; n_envs * n_terms],
+            ..Default::default()
+        }
+    }
+
+    /// Count one step of env `e`; at the episode's end move its sums into the recent window.
+    fn record(&mut self, e: usize, reward: f64, terms: &[f64], done: bool) {
+        let k = terms.len();
+        self.running_return[e] += reward;
+        self.running_len[e] += 1;
+        let running = &mut self.running_terms[e * k..(e + 1) * k];
+        for (s, t) in running.iter_mut().zip(terms) {
+            *s += t;
+        }
+        if done {
+            self.recent.push_back((self.running_return[e], self.running_len[e]));
+            self.recent_terms.push_back(running.to_vec());
+            if self.recent.len() > 100 {
+                self.recent.pop_front();
+                self.recent_terms.pop_front();
+            }
+            self.finished += 1;
+            self.running_return[e] = 0.0;
+            self.running_len[e] = 0;
+            running.fill(0.0);
+        }
+    }
+
+    /// `reward/<term>` means over the recent episodes.
+    fn term_means(&self, names: &[&str]) -> BTreeMap<String, f64> {
+        let n = self.recent_terms.len();
+        names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| {
+                let mean =
+                    if n == 0 { f64::NAN } else { self.recent_terms.iter().map(|t| t[i]).sum::<f64>() / n as f64 };
+                (format!("reward/{name}"), mean)
+            })
+            .collect()
+    }
 }
 
 /// What a checkpoint holds besides the policy weights (state.json).
@@ -263,7 +321,7 @@ pub const CHECKPOINT_STATE: &str = "state.json";
 impl Trainer {
     /// Seed everything from `seed`: network init, action noise and minibatch order from one
     /// generator; each training env from its own seed (see [`seeds`]).
-    pub fn new(task: &str, cfg: PpoConfig, method: Method, seed: u64) -> Result<Self> {
+    pub fn new(task: &tasks::TaskParams, cfg: PpoConfig, method: Method, seed: u64) -> Result<Self> {
         cfg.validate()?;
         let mut env = VecEnv::new(task, cfg.n_envs, 0)?;
         let (obs_dim, act_dim) = (env.spec().obs_dim(), env.spec().act_dim());
@@ -272,7 +330,7 @@ impl Trainer {
         let optimizer = Adam::new(policy.params.vars(), cfg.learning_rate, cfg.adam_eps)?;
         let env_seeds: Vec<u64> = (0..cfg.n_envs).map(|i| seeds::train_env_seed(seed, i)).collect();
         env.reset(&env_seeds);
-        let n = cfg.n_envs;
+        let (n, n_terms) = (cfg.n_envs, env.spec().reward_terms.len());
         Ok(Self {
             cfg,
             method,
@@ -282,7 +340,7 @@ impl Trainer {
             rng,
             timesteps: 0,
             iteration: 0,
-            episodes: EpisodeLog { running_return: vec![0.0; n], running_len: vec![0; n], ..Default::default() },
+            episodes: EpisodeLog::new(n, n_terms),
         })
     }
 
@@ -337,18 +395,8 @@ impl Trainer {
             }
             for e in 0..n_envs {
                 let done = step_out.terminated[e] || step_out.truncated[e];
-                let log = &mut self.episodes;
-                log.running_return[e] += step_out.rewards[e];
-                log.running_len[e] += 1;
-                if done {
-                    log.recent.push_back((log.running_return[e], log.running_len[e]));
-                    if log.recent.len() > 100 {
-                        log.recent.pop_front();
-                    }
-                    log.finished += 1;
-                    log.running_return[e] = 0.0;
-                    log.running_len[e] = 0;
-                }
+                let k = spec.reward_terms.len();
+                self.episodes.record(e, step_out.rewards[e], &step_out.terms[e * k..(e + 1) * k], done);
                 ro.dones.push(done);
                 let successor = if done { &step_out.final_obs } else { &self.env.obs };
                 ro.next_obs.extend_from_slice(&successor[e * obs_dim..(e + 1) * obs_dim]);
@@ -511,6 +559,7 @@ impl Trainer {
             std_mean: self.policy.std()?.iter().map(|s| *s as f64).sum::<f64>() / self.policy.act_dim as f64,
             fps: ro.rewards.len() as f64 / start.elapsed().as_secs_f64(),
             physics_warnings,
+            reward_terms: self.episodes.term_means(self.env.spec().reward_terms),
             method: means,
         };
         let named = [("policy_loss", m.policy_loss), ("value_loss", m.value_loss), ("loss", m.loss)];
@@ -566,6 +615,12 @@ impl Trainer {
         self.timesteps = state.timesteps;
         self.iteration = state.iteration;
         self.episodes = state.episodes;
+        // Checkpoints from before reward terms were logged carry no term sums.
+        let k = self.env.spec().reward_terms.len();
+        if self.episodes.running_terms.len() != self.cfg.n_envs * k {
+            self.episodes.running_terms = vec![0.0; self.cfg.n_envs * k];
+            self.episodes.recent_terms = self.episodes.recent.iter().map(|_| vec![f64::NAN; k]).collect();
+        }
         Ok(())
     }
 

@@ -167,7 +167,7 @@ fn train_from(
     observer: Observer,
 ) -> Result<EvalSummary> {
     let bar = if show_progress {
-        progress_bar(cfg.total_timesteps as u64, &format!("{} {} s{}", cfg.task, cfg.method, cfg.seed))
+        progress_bar(cfg.total_timesteps as u64, &format!("{} {} s{}", cfg.task.name, cfg.method, cfg.seed))
     } else {
         ProgressBar::hidden()
     };
@@ -227,7 +227,7 @@ pub fn load(dir: &Path) -> Result<LoadedRun> {
     if !model.exists() {
         bail!("{} has no {MODEL}: the run did not finish", dir.display());
     }
-    let spec = tasks::make(&config.task)?.spec().clone();
+    let spec = tasks::make_with(&config.task)?.spec().clone();
     // The initial weights are overwritten by the checkpoint; the seed only fixes the shapes.
     let (method, _) = config.resolved_method()?;
     let policy = Policy::new(

@@ -1,0 +1,491 @@
+//! The robot layer every legged or dexterous task shares: timing, the PD actuation, latency,
+//! torque limits, domain randomisation and sensor noise, on one env's own model copy.
+//!
+//! **PD in Rust, per substep (legged_gym style), not MuJoCo position actuators.** The model has
+//! `motor` actuators with `ctrlrange = ±τ_max`; every substep computes
+//! `τ = clamp(kp·(q* − q) − kd·q̇, ±τ_max)` and writes it to `ctrl`. This is what the paper's
+//! Isaac-Gym codes do, the clamp covers the whole PD torque (a position actuator's `forcerange`
+//! covers the kp term only), the motor torque–speed limit is one line, and DR scales kp and kd
+//! without touching the model. The price is an explicit damping term, stable at
+//! `kd·dt/I ≪ 2` (0.5 · 0.005 / ~0.01 kg·m² for the Go1's lightest link, with armature).
+
+use crate::mujoco_env::{Sim, own_copy};
+use crate::{TaskError, TaskRng};
+use mujoco_rs::prelude::*;
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Timing and the joint-level controller (`[task.actuation]`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActuationConfig {
+    /// Seconds per policy step (legged_gym `decimation 4 × dt 0.005` = 0.02 s, 50 Hz).
+    pub ctrl_dt: f64,
+    /// MuJoCo timestep (legged_gym `sim.dt 0.005`); `ctrl_dt` must be a whole multiple of it.
+    pub sim_dt: f64,
+    /// Proportional gain, N·m/rad. Playground's Go1 `Kp 35`: at walk-these-ways' 20 our model
+    /// sags at the home pose until the rear thighs touch the floor (trunk 0.192 m), at 35 it
+    /// stands on its feet only (0.237 m), measured in tasks/tests/go1_model.rs.
+    pub kp: f64,
+    /// Derivative gain, N·m·s/rad (walk-these-ways Go1 `damping 0.5`).
+    pub kd: f64,
+    /// Joint target `q* = q_default + action_scale · a` (legged_gym `action_scale 0.25`).
+    pub action_scale: f64,
+    /// Policy steps between an action and its effect (0 = none).
+    pub latency_steps: usize,
+    /// No-load joint speed of a linear torque–speed curve, rad/s: while the torque drives the
+    /// joint's motion, `|τ| ≤ τ_max·(1 − |q̇|/ω₀)`. 0 turns the limit off (the default, as
+    /// legged_gym).
+    pub motor_max_speed: f64,
+}
+
+impl Default for ActuationConfig {
+    fn default() -> Self {
+        Self {
+            ctrl_dt: 0.02,
+            sim_dt: 0.005,
+            kp: 35.0,
+            kd: 0.5,
+            action_scale: 0.25,
+            latency_steps: 0,
+            motor_max_speed: 0.0,
+        }
+    }
+}
+
+impl ActuationConfig {
+    /// Substeps per policy step, or an error naming the field.
+    pub fn substeps(&self, task: &'static str) -> Result<usize, TaskError> {
+        let bad = |reason: String| Err(TaskError::Config { task, reason });
+        if !(self.sim_dt > 0.0 && self.ctrl_dt > 0.0) {
+            return bad("task.actuation.sim_dt and ctrl_dt must be positive".into());
+        }
+        let k = (self.ctrl_dt / self.sim_dt).round();
+        if k < 1.0 || (k * self.sim_dt - self.ctrl_dt).abs() > 1e-9 {
+            return bad(format!(
+                "task.actuation.ctrl_dt ({}) must be a whole multiple of sim_dt ({})",
+                self.ctrl_dt, self.sim_dt
+            ));
+        }
+        for (name, v) in [("kp", self.kp), ("kd", self.kd), ("action_scale", self.action_scale)] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(format!("task.actuation.{name} must be a non-negative number"));
+            }
+        }
+        if self.motor_max_speed < 0.0 {
+            return bad("task.actuation.motor_max_speed must be >= 0 (0 = off)".into());
+        }
+        Ok(k as usize)
+    }
+}
+
+/// The paper's domain randomisation (`[task.domain_randomization]`), mapped to MuJoCo as in
+/// tasks.md §6. Ranges are `[lo, hi]`, drawn uniformly per env at every reset.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct DomainRandomization {
+    pub enabled: bool,
+    /// Gaussian noise added to every action before the PD map, sd in action units (paper 0.02;
+    /// the paper does not name the distribution, we take a Gaussian).
+    pub action_noise: f64,
+    /// Per-body mass (and inertia, keeping the density) scale (paper [0.95, 1.05]).
+    pub mass_scale: [f64; 2],
+    /// Per-joint kp scale (paper ±10 %).
+    pub kp_scale: [f64; 2],
+    /// Per-joint kd scale (paper ±15 %).
+    pub kd_scale: [f64; 2],
+    /// Ground sliding friction (paper [0.1, 1.5]); the floor has `priority` so its value is used.
+    pub friction: [f64; 2],
+    /// Uniform observation noise half-widths `(2U − 1)·level`, as legged_gym and Playground
+    /// draw it: projected gravity (paper orientation 0.06), base linear velocity (0.25), base
+    /// angular velocity (0.3), joint angles (0.02), joint velocities (legged_gym 1.5 rad/s; the
+    /// paper lists none).
+    pub gravity_noise: f64,
+    pub lin_vel_noise: f64,
+    pub ang_vel_noise: f64,
+    pub joint_pos_noise: f64,
+    pub joint_vel_noise: f64,
+    /// Probability of flipping each observed foot-contact flag per step (paper 0.2; only tasks
+    /// that observe contacts use it).
+    pub contact_flip: f64,
+}
+
+impl Default for DomainRandomization {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            action_noise: 0.02,
+            mass_scale: [0.95, 1.05],
+            kp_scale: [0.9, 1.1],
+            kd_scale: [0.85, 1.15],
+            friction: [0.1, 1.5],
+            gravity_noise: 0.06,
+            lin_vel_noise: 0.25,
+            ang_vel_noise: 0.3,
+            joint_pos_noise: 0.02,
+            joint_vel_noise: 1.5,
+            contact_flip: 0.2,
+        }
+    }
+}
+
+/// `domain_randomization = false` (or `true`) switches DR with the default ranges; a table
+/// sets the ranges, its keys checked.
+pub fn bool_or_table<'de, D: serde::Deserializer<'de>>(d: D) -> Result<DomainRandomization, D::Error> {
+    use serde::de::Error;
+    match toml::Value::deserialize(d)? {
+        toml::Value::Boolean(enabled) => Ok(DomainRandomization { enabled, ..Default::default() }),
+        table @ toml::Value::Table(_) => table.try_into().map_err(|e: toml::de::Error| D::Error::custom(e.message())),
+        other => Err(D::Error::custom(format!("domain_randomization must be true, false or a table, not {other}"))),
+    }
+}
+
+impl DomainRandomization {
+    pub fn validate(&self, task: &'static str) -> Result<(), TaskError> {
+        let bad = |reason: String| Err(TaskError::Config { task, reason });
+        for (name, [lo, hi]) in [
+            ("mass_scale", self.mass_scale),
+            ("kp_scale", self.kp_scale),
+            ("kd_scale", self.kd_scale),
+            ("friction", self.friction),
+        ] {
+            if !(lo <= hi && lo >= 0.0 && hi.is_finite()) {
+                return bad(format!("task.domain_randomization.{name} = [{lo}, {hi}] must satisfy 0 <= lo <= hi"));
+            }
+        }
+        for (name, v) in [
+            ("action_noise", self.action_noise),
+            ("gravity_noise", self.gravity_noise),
+            ("lin_vel_noise", self.lin_vel_noise),
+            ("ang_vel_noise", self.ang_vel_noise),
+            ("joint_pos_noise", self.joint_pos_noise),
+            ("joint_vel_noise", self.joint_vel_noise),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(format!("task.domain_randomization.{name} must be >= 0"));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.contact_flip) {
+            return bad("task.domain_randomization.contact_flip is a probability in [0, 1]".into());
+        }
+        Ok(())
+    }
+
+    /// An observation-noise level, 0 when DR is off.
+    pub fn level(&self, level: f64) -> f64 {
+        if self.enabled { level } else { 0.0 }
+    }
+}
+
+/// One env's dynamics draw (the nominal model when DR is off): part of the saved state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DynamicsDraw {
+    pub friction: f64,
+    /// One scale per body, world excluded.
+    pub mass_scale: Vec<f64>,
+    pub kp_scale: Vec<f64>,
+    pub kd_scale: Vec<f64>,
+}
+
+impl DynamicsDraw {
+    fn nominal(n_bodies: usize, n_joints: usize, friction: f64) -> Self {
+        Self { friction, mass_scale: vec![1.0; n_bodies], kp_scale: vec![1.0; n_joints], kd_scale: vec![1.0; n_joints] }
+    }
+
+    fn flat(&self) -> Vec<f64> {
+        let mut v = vec![self.friction];
+        v.extend(&self.mass_scale);
+        v.extend(&self.kp_scale);
+        v.extend(&self.kd_scale);
+        v
+    }
+
+    fn from_flat(v: &[f64], n_bodies: usize, n_joints: usize) -> Option<Self> {
+        if v.len() != 1 + n_bodies + 2 * n_joints {
+            return None;
+        }
+        let (b, j) = (1 + n_bodies, 1 + n_bodies + n_joints);
+        Some(Self {
+            friction: v[0],
+            mass_scale: v[1..b].to_vec(),
+            kp_scale: v[b..j].to_vec(),
+            kd_scale: v[j..].to_vec(),
+        })
+    }
+}
+
+/// `(2U − 1)·level`, the uniform sensor noise of legged_gym and Playground.
+pub fn uniform_noise(rng: &mut TaskRng, level: f64) -> f64 {
+    if level == 0.0 { 0.0 } else { (2.0 * rng.random::<f64>() - 1.0) * level }
+}
+
+fn draw(rng: &mut TaskRng, [lo, hi]: [f64; 2]) -> f64 {
+    if lo == hi { lo } else { rng.random_range(lo..hi) }
+}
+
+/// A simulated robot: one env's MuJoCo state on its own model copy, the actuated joints and
+/// their controller.
+pub struct Robot {
+    pub sim: Sim,
+    /// The pristine model: DR rescales from it, never from a previous draw.
+    base: Arc<MjModel>,
+    pub actuation: ActuationConfig,
+    pub dr: DomainRandomization,
+    /// Actuated joints' addresses in qpos and qvel, in actuator order.
+    pub qpos_adr: Vec<usize>,
+    pub dof_adr: Vec<usize>,
+    pub default_pose: Vec<f64>,
+    pub torque_limit: Vec<f64>,
+    /// Nominal floor friction and the floor geom.
+    floor: usize,
+    pub draw: DynamicsDraw,
+    /// Actions waiting out the latency, oldest first (`latency_steps` of them).
+    pending: Vec<Vec<f32>>,
+    /// The PD target of the last policy step and the torques of its last substep.
+    pub target: Vec<f64>,
+    pub torques: Vec<f64>,
+}
+
+impl Robot {
+    /// The robot of `model` (a keyframe named `home` gives the default pose), with `floor` the
+    /// ground geom's name. Each actuator must drive one hinge joint.
+    pub fn new(
+        task: &'static str,
+        base: Arc<MjModel>,
+        actuation: ActuationConfig,
+        dr: DomainRandomization,
+        max_episode_steps: usize,
+    ) -> Result<Self, TaskError> {
+        let substeps = actuation.substeps(task)?;
+        dr.validate(task)?;
+        let mut sim = Sim::new(base.clone(), substeps, max_episode_steps);
+        sim.data.model_opt_mut().timestep = actuation.sim_dt;
+        let model = sim.model();
+        let missing = |what: &str| TaskError::Model { task, reason: format!("the model has no {what}") };
+        let home = model.name_to_id(MjtObjBase::mjOBJ_KEY, "home").ok_or_else(|| missing("keyframe 'home'"))?;
+        let floor = model.name_to_id(MjtObjBase::mjOBJ_GEOM, "floor").ok_or_else(|| missing("geom 'floor'"))?;
+        let nu = model.ffi().nu as usize;
+        let trn = model.actuator_trnid();
+        let joints: Vec<usize> = (0..nu).map(|i| trn[i][0] as usize).collect();
+        let qpos_adr: Vec<usize> = joints.iter().map(|&j| model.jnt_qposadr()[j] as usize).collect();
+        let dof_adr: Vec<usize> = joints.iter().map(|&j| model.jnt_dofadr()[j] as usize).collect();
+        let nq = model.ffi().nq as usize;
+        let key = &model.key_qpos()[home * nq..(home + 1) * nq];
+        let default_pose: Vec<f64> = qpos_adr.iter().map(|&a| key[a]).collect();
+        let torque_limit: Vec<f64> = model.actuator_ctrlrange().iter().map(|r| r[1]).collect();
+        let n_bodies = model.ffi().nbody as usize - 1;
+        let draw = DynamicsDraw::nominal(n_bodies, nu, model.geom_friction()[floor][0]);
+        let pending = vec![vec![0.0; nu]; actuation.latency_steps];
+        Ok(Self {
+            sim,
+            base,
+            actuation,
+            dr,
+            qpos_adr,
+            dof_adr,
+            target: default_pose.clone(),
+            default_pose,
+            torque_limit,
+            floor,
+            draw,
+            pending,
+            torques: vec![0.0; nu],
+        })
+    }
+
+    pub fn n_joints(&self) -> usize {
+        self.qpos_adr.len()
+    }
+
+    /// Draw this episode's dynamics (with DR on) and write them into the model copy. Call at
+    /// reset, before the state is set.
+    pub fn randomize(&mut self) {
+        let (n_bodies, nu) = (self.draw.mass_scale.len(), self.n_joints());
+        let nominal = self.base.geom_friction()[self.floor][0];
+        self.draw = if self.dr.enabled {
+            let rng = &mut self.sim.rng;
+            DynamicsDraw {
+                friction: draw(rng, self.dr.friction),
+                mass_scale: (0..n_bodies).map(|_| draw(rng, self.dr.mass_scale)).collect(),
+                kp_scale: (0..nu).map(|_| draw(rng, self.dr.kp_scale)).collect(),
+                kd_scale: (0..nu).map(|_| draw(rng, self.dr.kd_scale)).collect(),
+            }
+        } else {
+            DynamicsDraw::nominal(n_bodies, nu, nominal)
+        };
+        self.write_draw();
+    }
+
+    /// Write `self.draw` into the model copy: masses and inertias scaled from the base model,
+    /// floor friction, then `mj_setConst` so the derived masses and constraint weights follow.
+    fn write_draw(&mut self) {
+        let base = self.base.clone();
+        // SAFETY: only values change (masses, inertias, one friction); every size and address
+        // table of the model stays as compiled, so the data's buffers stay valid.
+        let model = unsafe { self.sim.data.model_mut() };
+        for (b, s) in self.draw.mass_scale.iter().enumerate() {
+            model.body_mass_mut()[b + 1] = base.body_mass()[b + 1] * s;
+            for k in 0..3 {
+                model.body_inertia_mut()[b + 1][k] = base.body_inertia()[b + 1][k] * s;
+            }
+        }
+        model.geom_friction_mut()[self.floor][0] = self.draw.friction;
+        self.sim.data.set_const();
+    }
+
+    /// Start an episode's controller: no pending actions, the target at the default pose.
+    pub fn restart(&mut self) {
+        for p in &mut self.pending {
+            p.fill(0.0);
+        }
+        self.target.copy_from_slice(&self.default_pose);
+        self.torques.fill(0.0);
+    }
+
+    /// One policy step: action noise, latency, the target `q0 + s·a`, then per substep the
+    /// clamped PD torque and `mj_step`.
+    pub fn apply(&mut self, action: &[f32]) {
+        let mut a: Vec<f32> = action.to_vec();
+        if self.dr.enabled && self.dr.action_noise > 0.0 {
+            let noise = Normal::new(0.0, self.dr.action_noise).expect("validated sd");
+            for x in &mut a {
+                *x += noise.sample(&mut self.sim.rng) as f32;
+            }
+        }
+        if !self.pending.is_empty() {
+            self.pending.push(a);
+            a = self.pending.remove(0);
+        }
+        for (j, t) in self.target.iter_mut().enumerate() {
+            *t = self.default_pose[j] + self.actuation.action_scale * a[j] as f64;
+        }
+        for _ in 0..self.sim.frame_skip {
+            self.compute_torques();
+            self.sim.data.ctrl_mut().copy_from_slice(&self.torques);
+            self.sim.data.step();
+        }
+    }
+
+    /// `τ = clamp(kp·(q* − q) − kd·q̇)` for the current state, into `self.torques`.
+    fn compute_torques(&mut self) {
+        let (qpos, qvel) = (self.sim.data.qpos(), self.sim.data.qvel());
+        let (kp, kd) = (self.actuation.kp, self.actuation.kd);
+        for j in 0..self.torques.len() {
+            let (q, qd) = (qpos[self.qpos_adr[j]], qvel[self.dof_adr[j]]);
+            let tau = kp * self.draw.kp_scale[j] * (self.target[j] - q) - kd * self.draw.kd_scale[j] * qd;
+            self.torques[j] = clamp_torque(tau, qd, self.torque_limit[j], self.actuation.motor_max_speed);
+        }
+    }
+
+    pub fn joint_pos(&self, j: usize) -> f64 {
+        self.sim.data.qpos()[self.qpos_adr[j]]
+    }
+
+    pub fn joint_vel(&self, j: usize) -> f64 {
+        self.sim.data.qvel()[self.dof_adr[j]]
+    }
+
+    /// What the controller and DR add to the saved state: the draw, pending actions, target
+    /// and last torques, flattened.
+    pub fn save_extra(&self) -> Vec<f64> {
+        let mut v = self.draw.flat();
+        v.extend(self.pending.iter().flatten().map(|x| *x as f64));
+        v.extend(&self.target);
+        v.extend(&self.torques);
+        v
+    }
+
+    /// Restore [`Robot::save_extra`] (re-writing the draw into the model); returns the values
+    /// after the robot's own.
+    pub fn load_extra<'a>(&mut self, v: &'a [f64], task: &'static str) -> Result<&'a [f64], TaskError> {
+        let (n_bodies, nu) = (self.draw.mass_scale.len(), self.n_joints());
+        let n_draw = 1 + n_bodies + 2 * nu;
+        let n = n_draw + (self.pending.len() + 2) * nu;
+        if v.len() < n {
+            return Err(TaskError::State { task, reason: format!("{} extra values, the robot keeps {n}", v.len()) });
+        }
+        self.draw = DynamicsDraw::from_flat(&v[..n_draw], n_bodies, nu).expect("length checked");
+        let mut rest = &v[n_draw..n];
+        for p in &mut self.pending {
+            for (x, y) in p.iter_mut().zip(&rest[..nu]) {
+                *x = *y as f32;
+            }
+            rest = &rest[nu..];
+        }
+        self.target.copy_from_slice(&rest[..nu]);
+        self.torques.copy_from_slice(&rest[nu..2 * nu]);
+        // The draw is written before the simulator state is loaded (the caller does that next).
+        self.write_draw();
+        Ok(&v[n..])
+    }
+
+    /// This episode's draw by name, for the run's record.
+    pub fn draw_named(&self) -> Vec<(String, f64)> {
+        let model = self.sim.model();
+        let name = |kind, id| model.id_to_name(kind, id).unwrap_or("?").to_string();
+        let mut out = vec![("friction".to_string(), self.draw.friction)];
+        for (b, s) in self.draw.mass_scale.iter().enumerate() {
+            out.push((format!("mass_scale/{}", name(MjtObjBase::mjOBJ_BODY, b + 1)), *s));
+        }
+        for (j, (p, d)) in self.draw.kp_scale.iter().zip(&self.draw.kd_scale).enumerate() {
+            out.push((format!("kp_scale/{}", name(MjtObjBase::mjOBJ_ACTUATOR, j)), *p));
+            out.push((format!("kd_scale/{}", name(MjtObjBase::mjOBJ_ACTUATOR, j)), *d));
+        }
+        out
+    }
+
+    /// A fresh copy of the base model (what DR starts from), e.g. for viewers.
+    pub fn base_model(&self) -> Box<MjModel> {
+        own_copy(&self.base)
+    }
+}
+
+/// Clamp a PD torque to `±limit`, and, with a no-load speed `w0 > 0`, to the linear torque–speed
+/// curve while the torque drives the motion (`τ·q̇ > 0`); braking torque keeps the full limit.
+pub fn clamp_torque(tau: f64, qd: f64, limit: f64, w0: f64) -> f64 {
+    let mut lim = limit;
+    if w0 > 0.0 && tau * qd > 0.0 {
+        lim *= (1.0 - qd.abs() / w0).clamp(0.0, 1.0);
+    }
+    tau.clamp(-lim, lim)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn torque_clamp_and_speed_curve() {
+        assert_eq!(clamp_torque(50.0, 0.0, 23.7, 0.0), 23.7);
+        assert_eq!(clamp_torque(-50.0, 3.0, 23.7, 0.0), -23.7);
+        // Driving at half the no-load speed: half the torque is left.
+        assert!((clamp_torque(50.0, 10.0, 20.0, 20.0) - 10.0).abs() < 1e-12);
+        // Braking (torque against the motion) keeps the full limit.
+        assert_eq!(clamp_torque(-50.0, 10.0, 20.0, 20.0), -20.0);
+        // Beyond the no-load speed nothing drives it further.
+        assert_eq!(clamp_torque(5.0, 30.0, 20.0, 20.0), 0.0);
+    }
+
+    #[test]
+    fn substeps_come_from_the_two_timesteps_and_bad_ones_are_named() {
+        assert_eq!(ActuationConfig::default().substeps("t").unwrap(), 4);
+        let bad = ActuationConfig { ctrl_dt: 0.021, ..Default::default() };
+        assert!(bad.substeps("t").unwrap_err().to_string().contains("task.actuation.ctrl_dt"));
+        let bad = DomainRandomization { friction: [1.5, 0.1], ..Default::default() };
+        assert!(bad.validate("t").unwrap_err().to_string().contains("friction"));
+    }
+
+    #[test]
+    fn uniform_noise_stays_inside_its_level() {
+        use rand::SeedableRng;
+        let mut rng = TaskRng::seed_from_u64(3);
+        let xs: Vec<f64> = (0..2000).map(|_| uniform_noise(&mut rng, 0.3)).collect();
+        assert!(xs.iter().all(|x| x.abs() <= 0.3));
+        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+        let var = xs.iter().map(|x| x * x).sum::<f64>() / xs.len() as f64;
+        // U(−a, a) has variance a²/3.
+        assert!(mean.abs() < 0.02 && (var - 0.03).abs() < 0.004, "mean {mean}, var {var}");
+    }
+}
