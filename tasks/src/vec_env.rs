@@ -16,6 +16,16 @@ pub struct VecEnv {
     pool: Option<rayon::ThreadPool>,
 }
 
+/// The environment variable that caps the cores env stepping uses ([`cores`]); `bench` sets it
+/// for each cell so concurrent cells share the machine instead of oversubscribing it.
+pub const THREADS_ENV: &str = "WORKBENCH_THREADS";
+
+/// Cores this process may step envs on: `WORKBENCH_THREADS` if set, else all of them.
+pub fn cores() -> usize {
+    let all = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::env::var(THREADS_ENV).ok().and_then(|v| v.parse::<usize>().ok()).filter(|n| *n > 0).unwrap_or(all)
+}
+
 /// Per-env results of one vectorised step.
 #[derive(Debug, Clone, Default)]
 pub struct VecStep {
@@ -31,7 +41,7 @@ pub struct VecStep {
 }
 
 impl VecEnv {
-    /// `n` copies of the task `params` names, with its options; `threads` workers (0 = all cores).
+    /// `n` copies of the task `params` names, with its options; `threads` workers (0 = [`cores`]).
     pub fn new(params: &TaskParams, n: usize, threads: usize) -> Result<Self, TaskError> {
         let envs = (0..n).map(|_| registry::make_with(params)).collect::<Result<Vec<_>, _>>()?;
         Ok(Self::from_tasks(envs, threads))
@@ -40,7 +50,7 @@ impl VecEnv {
     pub fn from_tasks(envs: Vec<Box<dyn Task>>, threads: usize) -> Self {
         assert!(!envs.is_empty(), "a VecEnv needs at least one task");
         let spec = envs[0].spec().clone();
-        let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
+        let threads = if threads == 0 { cores() } else { threads };
         // Analytic tasks step in well under a microsecond: threads would only add overhead.
         let parallel = envs.len() > 1 && threads > 1 && spec.substeps > 0;
         let pool =

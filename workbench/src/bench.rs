@@ -198,6 +198,8 @@ pub struct BenchOutcome {
 
 /// Run every unfinished cell with `jobs` child processes at a time.
 pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Result<BenchOutcome> {
+    // Each cell steps its envs on its share of the cores, so `jobs` cells do not oversubscribe.
+    let cores_per_cell = (tasks::vec_env::cores() / jobs.max(1)).max(1);
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     record_sweep(sweep, dir)?;
     let cells = sweep.cells();
@@ -228,7 +230,7 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
                     line.set_prefix(cell.label());
                     line.set_message("training");
                     line.enable_steady_tick(Duration::from_millis(250));
-                    let result = run_cell(&exe, sweep, &cell, dir);
+                    let result = run_cell(&exe, sweep, &cell, dir, cores_per_cell);
                     let mut out = outcome.lock().expect("outcome");
                     match result {
                         Ok(summary) => {
@@ -270,7 +272,7 @@ pub fn is_complete(cell_dir: &Path) -> bool {
 }
 
 /// Train one cell in a child process; returns a one-line summary.
-fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path) -> Result<String> {
+fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path, cores: usize) -> Result<String> {
     let cfg = sweep.cell_config(cell)?;
     let final_dir = cell.dir(dir);
     let parent = final_dir.parent().expect("cell dirs have a parent");
@@ -288,6 +290,7 @@ fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path) -> Result<String
         .arg(&config_path)
         .arg("--out")
         .arg(&final_dir)
+        .env(tasks::vec_env::THREADS_ENV, cores.to_string())
         .stdout(log_file.try_clone()?)
         .stderr(log_file)
         .status()

@@ -98,6 +98,27 @@ impl TrainConfig {
     }
 }
 
+/// `task` with `task.<key>=<value>` overrides applied (an evaluation on other dynamics or
+/// commands); anything but a task key is refused, as the rest is fixed by the trained run.
+pub fn override_task(task: &tasks::TaskParams, items: &[String]) -> Result<tasks::TaskParams> {
+    if items.is_empty() {
+        return Ok(task.clone());
+    }
+    let mut table = toml::Table::new();
+    table.insert("task".into(), toml::Value::try_from(task)?);
+    for item in items {
+        if !item.trim_start().starts_with("task.") {
+            bail!(
+                "--set {item}: only the task can change here (task.<key>=<value>); the rest is fixed by the trained run"
+            );
+        }
+        apply_override(&mut table, item)?;
+    }
+    let task: tasks::TaskParams = table.remove("task").expect("inserted").try_into()?;
+    tasks::make_with(&task).map_err(|e| anyhow::anyhow!("--set: {e}"))?;
+    Ok(task)
+}
+
 /// The paper's hyperparameters for the task's family, under whatever `params` the user set.
 fn fill_params_from_paper(table: &mut toml::Table) -> Result<()> {
     let task = match table.get("task") {

@@ -91,7 +91,7 @@ pub fn run_episodes_recorded(
     episodes: usize,
     record_frames: bool,
 ) -> Result<Vec<Episode>> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = tasks::vec_env::cores();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let batch = 16.min(episodes.max(1));
     let mut out = Vec::with_capacity(episodes);

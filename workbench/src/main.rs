@@ -75,6 +75,11 @@ enum Command {
         /// Sm scale: paper (|FFT| of env-unit actions per episode, the seed paper's numbers) or caps (2/N·|FFT| on [-1, 1], the CAPS code's).
         #[arg(long, value_enum, default_value_t = Convention::Paper)]
         sm_convention: Convention,
+        /// Change the task for this evaluation only, `task.<key>=<value>` (e.g. held-out
+        /// dynamics or command ranges: `--set task.commands.lin_vel_x=[0.0,1.0]`,
+        /// `--set task.domain_randomization=false`).
+        #[arg(long = "set", value_name = "task.KEY=VALUE")]
+        set: Vec<String>,
         #[command(flatten)]
         inspect: InspectArgs,
     },
@@ -255,18 +260,17 @@ fn real_main() -> Result<()> {
             print_summary(&summary, false, Convention::Paper);
             eprintln!("run written to {}", out.display());
         }
-        Command::Eval { dir, episodes, json, sm_convention, inspect } => {
+        Command::Eval { dir, episodes, json, sm_convention, set, inspect } => {
             if episodes == 0 {
                 bail!("--episodes must be at least 1");
             }
+            let mut loaded = run::load(&dir)?;
+            loaded.config.task = workbench::config::override_task(&loaded.config.task, &set)?;
             let summary = match open_inspector(&inspect, "workbench-eval")? {
-                None => {
-                    let loaded = run::load(&dir)?;
-                    eval::evaluate(&loaded.policy, &loaded.config.task, loaded.config.seed, episodes)?
-                }
+                None => eval::evaluate(&loaded.policy, &loaded.config.task, loaded.config.seed, episodes)?,
                 Some(mut ins) => {
                     set_convention(&mut ins, sm_convention);
-                    inspect_episodes(&ins, &dir, episodes)?
+                    inspect_loaded(&ins, &loaded, episodes)?
                 }
             };
             print_summary(&summary, json, sm_convention);
@@ -439,13 +443,19 @@ fn train_inspected(cfg: &TrainConfig, out: &Path, ins: &Inspector) -> Result<eva
 
 /// Log `episodes` evaluation episodes of the run in `dir`.
 fn inspect_episodes(ins: &Inspector, dir: &Path, episodes: usize) -> Result<eval::EvalSummary> {
+    inspect_loaded(ins, &run::load(dir)?, episodes)
+}
+
+fn inspect_loaded(ins: &Inspector, loaded: &run::LoadedRun, episodes: usize) -> Result<eval::EvalSummary> {
     #[cfg(feature = "rerun")]
     {
-        let loaded = run::load(dir)?;
         ins.episodes(&loaded.policy, &loaded.config.task, loaded.config.seed, episodes)
     }
     #[cfg(not(feature = "rerun"))]
-    match *ins {}
+    {
+        let _ = (loaded, episodes);
+        match *ins {}
+    }
 }
 
 /// Log a finished sweep: each cell's training curve (`train/<task>/<method>/s<seed>/...`), then

@@ -233,6 +233,22 @@ pub struct Trainer {
     pub timesteps: usize,
     pub iteration: usize,
     episodes: EpisodeLog,
+    /// Domain-randomisation draws of the episodes begun in this iteration (env, named values),
+    /// for the observer of [`Trainer::run`] (the run writes them to `randomization.csv`).
+    pub new_draws: Vec<(usize, Vec<(String, f64)>)>,
+}
+
+impl Trainer {
+    /// The draws of every env's first episode (once, for a run that starts from scratch).
+    pub fn take_initial_draws(&mut self) -> Vec<(usize, Vec<(String, f64)>)> {
+        self.env
+            .tasks()
+            .iter()
+            .enumerate()
+            .map(|(e, t)| (e, t.randomization()))
+            .filter(|(_, d)| !d.is_empty())
+            .collect()
+    }
 }
 
 /// Training-episode bookkeeping: finished episodes (the last 100 kept, as SB3) and the
@@ -341,6 +357,7 @@ impl Trainer {
             timesteps: 0,
             iteration: 0,
             episodes: EpisodeLog::new(n, n_terms),
+            new_draws: Vec::new(),
         })
     }
 
@@ -397,6 +414,12 @@ impl Trainer {
                 let done = step_out.terminated[e] || step_out.truncated[e];
                 let k = spec.reward_terms.len();
                 self.episodes.record(e, step_out.rewards[e], &step_out.terms[e * k..(e + 1) * k], done);
+                if done {
+                    let draw = self.env.tasks()[e].randomization();
+                    if !draw.is_empty() {
+                        self.new_draws.push((e, draw));
+                    }
+                }
                 ro.dones.push(done);
                 let successor = if done { &step_out.final_obs } else { &self.env.obs };
                 ro.next_obs.extend_from_slice(&successor[e * obs_dim..(e + 1) * obs_dim]);
@@ -634,6 +657,7 @@ impl Trainer {
         while self.timesteps < total_timesteps {
             let m = self.iterate()?;
             observer(self, &m)?;
+            self.new_draws.clear();
             all.push(m);
         }
         Ok(all)

@@ -20,6 +20,8 @@ pub const METRICS: &str = "metrics.csv";
 pub const MODEL: &str = "model.safetensors";
 pub const EVAL: &str = "eval.json";
 pub const CHECKPOINT: &str = "checkpoint";
+/// Domain-randomisation draws, one row per training episode: iteration it began in, env, values.
+pub const DRAWS: &str = "randomization.csv";
 
 /// Write `contents` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
@@ -73,6 +75,54 @@ impl MetricsCsv {
     }
 }
 
+/// `randomization.csv`: the dynamics each training episode was drawn with, a row per episode.
+struct DrawsCsv {
+    path: PathBuf,
+    file: Option<std::fs::File>,
+}
+
+impl DrawsCsv {
+    fn new(path: PathBuf) -> Self {
+        Self { path, file: None }
+    }
+
+    /// Reopen keeping the rows of iterations up to `iteration` (those before a checkpoint).
+    fn reopen(path: PathBuf, iteration: usize) -> Result<Self> {
+        let Ok(text) = std::fs::read_to_string(&path) else { return Ok(Self::new(path)) };
+        let kept: Vec<&str> = text
+            .lines()
+            .enumerate()
+            .filter(|(i, l)| {
+                *i == 0 || l.split(',').next().and_then(|k| k.parse::<usize>().ok()).is_some_and(|k| k <= iteration)
+            })
+            .map(|(_, l)| l)
+            .collect();
+        let mut file = std::fs::File::create(&path).with_context(|| format!("cannot rewrite {}", path.display()))?;
+        for line in kept {
+            writeln!(file, "{line}")?;
+        }
+        Ok(Self { path, file: Some(file) })
+    }
+
+    fn append(&mut self, iteration: usize, draws: &[(usize, Vec<(String, f64)>)]) -> Result<()> {
+        let Some(first) = draws.first() else { return Ok(()) };
+        if self.file.is_none() {
+            let mut file =
+                std::fs::File::create(&self.path).with_context(|| format!("cannot create {}", self.path.display()))?;
+            let names: Vec<&str> = first.1.iter().map(|(n, _)| n.as_str()).collect();
+            writeln!(file, "iteration,env,{}", names.join(","))?;
+            self.file = Some(file);
+        }
+        let file = self.file.as_mut().expect("opened above");
+        for (env, values) in draws {
+            let cells: Vec<String> = values.iter().map(|(_, v)| v.to_string()).collect();
+            writeln!(file, "{iteration},{env},{}", cells.join(","))?;
+        }
+        file.flush()?;
+        Ok(())
+    }
+}
+
 /// A progress bar over environment steps, hidden when stderr is not a terminal.
 pub fn progress_bar(total: u64, label: &str) -> ProgressBar {
     let bar = ProgressBar::new(total);
@@ -103,11 +153,13 @@ pub fn train_observed(cfg: &TrainConfig, out: &Path, show_progress: bool, observ
             out.display()
         );
     }
-    let trainer = new_trainer(cfg)?;
+    let mut trainer = new_trainer(cfg)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     write_atomic(&out.join(CONFIG), cfg.to_toml().as_bytes())?;
     let csv = MetricsCsv::create(&out.join(METRICS))?;
-    train_from(cfg, out, trainer, csv, show_progress, observer)
+    let mut draws = DrawsCsv::new(out.join(DRAWS));
+    draws.append(0, &trainer.take_initial_draws())?;
+    train_from(cfg, out, trainer, (csv, draws), show_progress, observer)
 }
 
 /// Continue a killed `train` run in `dir` from its last checkpoint (or from the start if it
@@ -133,7 +185,8 @@ pub fn resume(dir: &Path, show_progress: bool) -> Result<EvalSummary> {
         eprintln!("no checkpoint in {}; training from the start", dir.display());
     }
     let csv = MetricsCsv::reopen(&dir.join(METRICS), trainer.iteration)?;
-    train_from(&cfg, dir, trainer, csv, show_progress, &mut |_, _| Ok(()))
+    let draws = DrawsCsv::reopen(dir.join(DRAWS), trainer.iteration)?;
+    train_from(&cfg, dir, trainer, (csv, draws), show_progress, &mut |_, _| Ok(()))
 }
 
 fn new_trainer(cfg: &TrainConfig) -> Result<Trainer> {
@@ -162,7 +215,7 @@ fn train_from(
     cfg: &TrainConfig,
     out: &Path,
     mut trainer: Trainer,
-    mut csv: MetricsCsv,
+    (mut csv, mut draws): (MetricsCsv, DrawsCsv),
     show_progress: bool,
     observer: Observer,
 ) -> Result<EvalSummary> {
@@ -174,6 +227,7 @@ fn train_from(
     bar.set_position(trainer.timesteps.min(cfg.total_timesteps) as u64);
     let result = trainer.run(cfg.total_timesteps, &mut |t, m| {
         csv.append(m)?;
+        draws.append(m.iteration, &t.new_draws)?;
         if cfg.checkpoint_every > 0 && m.iteration % cfg.checkpoint_every == 0 && t.timesteps < cfg.total_timesteps {
             write_checkpoint(t, out)?;
         }
