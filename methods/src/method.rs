@@ -145,6 +145,15 @@ impl MethodParams {
         if family == Family::Gymnasium {
             return p;
         }
+        // rsl_rl / legged_gym ActorCritic: actor_hidden_dims [512, 256, 128], activation "elu".
+        p.mlp = MlpConfig { hidden: vec![512, 256, 128], activation: Activation::Elu };
+        // Local SN and Liu-Lipschitz replace that MLP, so they take its shape (their Gymnasium
+        // [64, 64] tanh would make them ~30x smaller than the vanilla actor). ELU (α = 1) is
+        // 1-Lipschitz, as both bounds assume of the activation.
+        p.local_sn.hidden = p.mlp.hidden.clone();
+        p.local_sn.activation = Activation::Elu;
+        p.liu_lipschitz.hidden = p.mlp.hidden.clone();
+        p.liu_lipschitz.activation = Activation::Elu;
         p.caps = CapsConfig::robotics();
         p.l2c2 = L2C2Config::robotics();
         p.lipsnet.lambda = match family {
@@ -264,5 +273,9 @@ mod tests {
         assert_eq!(MethodParams::paper(Family::Velocity).liu_lipschitz.initial_lipschitz, 1.0);
         assert_eq!(MethodParams::paper(Family::ShadowHand).liu_lipschitz.lambda, 1e-7);
         assert_eq!(MethodParams::paper(Family::ShadowHand).caps.lambda_t, 0.01);
+        let v = MethodParams::paper(Family::Velocity);
+        assert_eq!((v.mlp.hidden.clone(), v.mlp.activation), (vec![512, 256, 128], Activation::Elu));
+        assert_eq!(g.mlp, MlpConfig::default(), "Gymnasium keeps SB3's [64, 64] tanh");
+        assert_eq!((v.local_sn.hidden.clone(), v.liu_lipschitz.activation), (vec![512, 256, 128], Activation::Elu));
     }
 }

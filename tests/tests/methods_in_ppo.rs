@@ -54,7 +54,7 @@ fn all_twelve_combinations_train_without_nan_and_reload_identically() {
             let path = tmp.path().join(format!("{label}.safetensors"));
             t.policy.save(&path).unwrap();
             let mut other_rng = <methods::Rng as rand::SeedableRng>::seed_from_u64(99);
-            let loaded = Policy::new(3, 1, &small(), m.architecture, &m.params, &mut other_rng).unwrap();
+            let mut loaded = Policy::new(3, 1, &small(), m.architecture, &m.params, &mut other_rng).unwrap();
             loaded.load(&path).unwrap();
             let x = t.policy.obs_tensor(&obs).unwrap();
             let bits = |p: &Policy| -> (Vec<u32>, Vec<u32>) {

@@ -23,6 +23,8 @@ pub struct TrainConfig {
     pub eval_episodes: usize,
     /// Write a resumable checkpoint every this many PPO iterations (0 = never).
     pub checkpoint_every: usize,
+    /// PPO hyperparameters. Unset fields take SB3's defaults for Gymnasium tasks and rsl_rl's
+    /// ([`PpoConfig::robotics`]) for the robotics families.
     pub ppo: PpoConfig,
     /// Hyperparameters of the architectures and regularisers. Unset fields take the paper's
     /// values for the task's column of its hyperparameter table (`workbench methods`).
@@ -67,6 +69,9 @@ impl TrainConfig {
             apply_override(&mut table, item)?;
         }
         fill_params_from_paper(&mut table)?;
+        if let Some(family) = task_family(&table) {
+            fill_ppo_for_family(&mut table, &family)?;
+        }
         let cfg: Self = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| anyhow::anyhow!("override: {}", e.to_string().trim_end()))?;
@@ -94,6 +99,38 @@ impl TrainConfig {
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a TrainConfig always serialises")
     }
+}
+
+/// The family (`tasks::registry::info(task).family`) of the table's task, if it is registered.
+fn task_family(table: &toml::Table) -> Option<String> {
+    let task = table.get("task").and_then(|t| t.as_str()).unwrap_or("pendulum");
+    tasks::registry::info(task).ok().map(|info| info.family.to_string())
+}
+
+/// The `[ppo]` defaults of a family: SB3's for `gymnasium`, rsl_rl's for the robotics ones.
+pub fn ppo_defaults(family: &str) -> PpoConfig {
+    if family == "gymnasium" { PpoConfig::default() } else { PpoConfig::robotics() }
+}
+
+/// Put the family's `[ppo]` defaults under the user's `[ppo]` keys (the user's win). For
+/// `gymnasium` the table is left alone (serde fills `PpoConfig::default()`). A user who sets
+/// `batch_size` without `num_minibatches` gets minibatches of that size, not the preset's 4.
+pub fn fill_ppo_for_family(table: &mut toml::Table, family: &str) -> Result<()> {
+    if family == "gymnasium" {
+        return Ok(());
+    }
+    let toml::Value::Table(mut merged) = toml::Value::try_from(ppo_defaults(family))? else {
+        unreachable!("PpoConfig serialises as a table")
+    };
+    if let Some(user) = table.remove("ppo") {
+        let toml::Value::Table(user) = user else { bail!("ppo must be a table, e.g. [ppo]") };
+        if user.contains_key("batch_size") && !user.contains_key("num_minibatches") {
+            merged.remove("num_minibatches");
+        }
+        merge(&mut merged, user);
+    }
+    table.insert("ppo".into(), toml::Value::Table(merged));
+    Ok(())
 }
 
 /// The paper's hyperparameters for the task's family, under whatever `params` the user set.
@@ -185,5 +222,32 @@ mod tests {
     fn resolved_config_round_trips_through_toml() {
         let cfg = TrainConfig::default();
         assert_eq!(TrainConfig::from_toml(&cfg.to_toml(), "t").unwrap(), cfg);
+    }
+
+    #[test]
+    fn robotics_families_default_ppo_to_rsl_rl_and_user_keys_win() {
+        let user = |text: &str| -> toml::Table { text.parse().unwrap() };
+        let resolve = |mut t: toml::Table, family: &str| -> Result<TrainConfig> {
+            fill_ppo_for_family(&mut t, family)?;
+            toml::Value::Table(t).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{e}"))
+        };
+        // No [ppo] at all: the preset.
+        assert_eq!(resolve(user("seed = 1"), "velocity").unwrap().ppo, PpoConfig::robotics());
+        // User keys win; the rest stays rsl_rl's.
+        let cfg = resolve(user("[ppo]\nn_envs = 4096\nclip_value_loss = false\n"), "handstand").unwrap();
+        let want = PpoConfig { n_envs: 4096, clip_value_loss: false, ..PpoConfig::robotics() };
+        assert_eq!(cfg.ppo, want);
+        assert_eq!(cfg.ppo.minibatches(4096 * 24), (4096 * 24 / 4, 4));
+        // A batch_size alone means minibatches of that size.
+        let cfg = resolve(user("[ppo]\nbatch_size = 100\n"), "shadow_hand").unwrap();
+        assert_eq!((cfg.ppo.num_minibatches, cfg.ppo.minibatches(1536)), (None, (100, 16)));
+        // Unknown keys are still named.
+        let err = resolve(user("[ppo]\nn_stepz = 3\n"), "motion_imitation").unwrap_err().to_string();
+        assert!(err.contains("n_stepz"), "{err}");
+        // Gymnasium keeps SB3's defaults untouched.
+        assert_eq!(resolve(user("seed = 1"), "gymnasium").unwrap().ppo, PpoConfig::default());
+        assert_eq!(ppo_defaults("gymnasium"), PpoConfig::default());
+        // And through the registry, a Gymnasium task resolves exactly as before.
+        assert_eq!(TrainConfig::resolve(None, &[]).unwrap().ppo, PpoConfig::default());
     }
 }

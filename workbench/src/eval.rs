@@ -106,7 +106,7 @@ pub fn run_episodes_recorded(
             .collect();
         let mut alive = vec![true; ids.len()];
         while alive.iter().any(|x| *x) {
-            let mean: Vec<f32> = policy.actor.forward(&policy.obs_tensor(&obs)?, false)?.flatten_all()?.to_vec1()?;
+            let mean = policy.act_mean(&obs)?;
             let mut actions = mean;
             for row in actions.chunks_mut(a) {
                 spec.action.clip(row);

@@ -8,6 +8,7 @@ pub mod display;
 pub mod eval;
 #[cfg(feature = "rerun")]
 pub mod inspect;
+pub mod obs_norm;
 pub mod paper;
 pub mod perf;
 pub mod plots;

@@ -220,6 +220,11 @@ fn real_main() -> Result<()> {
             if inspect.rerun || inspect.rrd.is_some() {
                 bail!("--rerun/--rrd are not available with --resume; use `workbench view` on the finished run");
             }
+            // run::resume reports a missing or bad config; here it only sets the thread count.
+            let text = std::fs::read_to_string(dir.join("config.toml")).unwrap_or_default();
+            if let Ok(cfg) = TrainConfig::from_toml(&text, "config.toml") {
+                use_learner_threads(cfg.ppo.learner_threads);
+            }
             let summary = run::resume(&dir, true)?;
             print_summary(&summary, false, Convention::Paper);
         }
@@ -244,6 +249,7 @@ fn real_main() -> Result<()> {
             }
             overrides.extend(set);
             let cfg = TrainConfig::resolve(config.as_deref(), &overrides)?;
+            use_learner_threads(cfg.ppo.learner_threads);
             let summary = match open_inspector(&inspect, "workbench-train")? {
                 None => run::train(&cfg, &out, true)?,
                 Some(ins) => {
@@ -363,6 +369,7 @@ fn real_main() -> Result<()> {
         Command::Cell { config, out } => {
             let text = std::fs::read_to_string(&config).with_context(|| format!("cannot read {}", config.display()))?;
             let cfg = TrainConfig::from_toml(&text, &config.display().to_string())?;
+            use_learner_threads(cfg.ppo.learner_threads);
             bench::train_cell(&cfg, &out)?;
         }
         Command::Tasks => {
@@ -397,6 +404,15 @@ fn set_convention(ins: &mut Inspector, convention: Convention) {
 #[cfg(not(feature = "rerun"))]
 fn set_convention(ins: &mut Inspector, _: Convention) {
     match *ins {}
+}
+
+/// Training commands: candle's matmuls take `ppo.learner_threads` threads (candle 0.11 reads
+/// `RAYON_NUM_THREADS` at every matmul and gemm runs on the global rayon pool, which is sized
+/// from it at first use). The config wins over an inherited value, so bench cells get theirs.
+/// Call only while the process is single-threaded (before training or any pool starts).
+fn use_learner_threads(threads: usize) {
+    // SAFETY: called before any thread is spawned (config resolution starts none).
+    unsafe { std::env::set_var("RAYON_NUM_THREADS", threads.to_string()) };
 }
 
 fn open_inspector(args: &InspectArgs, app: &str) -> Result<Option<Inspector>> {

@@ -2,8 +2,9 @@
 //! separate critic MLP, as Stable-Baselines3's `MlpPolicy` with `net_arch=dict(pi=[64,64],
 //! vf=[64,64])`.
 
+use crate::obs_norm::ObsNorm;
 use crate::ppo::PpoConfig;
-use candle_core::{Device, Result, Tensor, Var};
+use candle_core::{DType, Device, Result, Tensor, Var};
 use methods::{ActorMean, Architecture, MethodParams, Mlp, ParamStore, Rng};
 use std::path::Path;
 
@@ -11,6 +12,8 @@ use std::path::Path;
 const BUFFER_PREFIX: &str = "buffer.";
 /// ... and the critic's buffers this one after it.
 const CRITIC_PREFIX: &str = "critic.";
+/// ... and the observation normaliser's statistics (f64) this one.
+const OBS_NORM_PREFIX: &str = "obs_norm.";
 
 pub struct Policy {
     pub actor: ActorMean,
@@ -19,6 +22,10 @@ pub struct Policy {
     /// is spectrally normalised; the actor-mean enum serves both, as they share their forms.
     pub critic: ActorMean,
     pub params: ParamStore,
+    /// With `ppo.obs_norm`: the running normaliser in front of actor and critic. Training
+    /// updates it while collecting a rollout; everything else only applies it
+    /// ([`Policy::normalize_obs`], [`Policy::act_mean`]).
+    pub obs_norm: Option<ObsNorm>,
     pub obs_dim: usize,
     pub act_dim: usize,
 }
@@ -51,7 +58,24 @@ impl Policy {
             let mlp = Mlp::new(&mut params, "critic", (obs_dim, &cfg.value_hidden, 1), cfg.value_activation, 1.0, rng)?;
             ActorMean::Mlp(mlp)
         };
-        Ok(Self { actor, log_std, critic, params, obs_dim, act_dim })
+        let obs_norm = cfg.obs_norm.then(|| ObsNorm::new(obs_dim));
+        Ok(Self { actor, log_std, critic, params, obs_norm, obs_dim, act_dim })
+    }
+
+    /// Raw observations as the networks see them: through the frozen normaliser when there is
+    /// one, unchanged (borrowed) otherwise.
+    pub fn normalize_obs<'a>(&self, obs: &'a [f32]) -> std::borrow::Cow<'a, [f32]> {
+        match &self.obs_norm {
+            Some(n) => std::borrow::Cow::Owned(n.normalize(obs)),
+            None => std::borrow::Cow::Borrowed(obs),
+        }
+    }
+
+    /// The deterministic action (the actor's mean) for raw observations, row-major `(B, act_dim)`;
+    /// what evaluation and the viewers run.
+    pub fn act_mean(&self, obs: &[f32]) -> Result<Vec<f32>> {
+        let x = self.obs_tensor(&self.normalize_obs(obs))?;
+        self.actor.forward(&x, false)?.flatten_all()?.to_vec1()
     }
 
     /// Observations as a `(B, obs_dim)` tensor.
@@ -90,16 +114,34 @@ impl Policy {
             let n = values.len();
             map.insert(format!("{BUFFER_PREFIX}{name}"), Tensor::from_vec(values, n, &Device::Cpu)?);
         }
+        for (name, values) in self.obs_norm.iter().flat_map(|n| n.buffers()) {
+            let n = values.len();
+            map.insert(format!("{BUFFER_PREFIX}{OBS_NORM_PREFIX}{name}"), Tensor::from_vec(values, n, &Device::Cpu)?);
+        }
         candle_core::safetensors::save(&map, path)
     }
 
-    pub fn load(&self, path: &Path) -> Result<()> {
+    /// Load [`Policy::save`]'s file into a policy of the same configuration. The normaliser's
+    /// statistics must be there exactly when this policy has one.
+    pub fn load(&mut self, path: &Path) -> Result<()> {
         let map = candle_core::safetensors::load(path, &Device::Cpu)?;
         self.params.load_map(&map)?;
         self.actor.set_buffers(&|name| map.get(&format!("{BUFFER_PREFIX}{name}")).and_then(|t| t.to_vec1().ok()))?;
         self.critic.set_buffers(&|name| {
             map.get(&format!("{BUFFER_PREFIX}{CRITIC_PREFIX}{name}")).and_then(|t| t.to_vec1().ok())
-        })
+        })?;
+        let norm_key = |name: &str| format!("{BUFFER_PREFIX}{OBS_NORM_PREFIX}{name}");
+        match &mut self.obs_norm {
+            Some(norm) => norm
+                .set_buffers(&|name| {
+                    map.get(&norm_key(name)).filter(|t| t.dtype() == DType::F64).and_then(|t| t.to_vec1().ok())
+                })
+                .map_err(|e| candle_core::Error::Msg(format!("{e} (ppo.obs_norm = true)"))),
+            None if map.contains_key(&norm_key("mean")) => Err(candle_core::Error::Msg(
+                "the file holds observation-normaliser statistics but ppo.obs_norm = false".into(),
+            )),
+            None => Ok(()),
+        }
     }
 }
 
@@ -129,10 +171,52 @@ mod tests {
         let x = policy.obs_tensor(&[0.5, -0.2, 3.0]).unwrap();
         policy.value(&x, true).unwrap(); // a training forward moves u, v
         policy.save(&path).unwrap();
-        let other = Policy::new(3, 1, &cfg, Architecture::LocalSn, &method, &mut Rng::seed_from_u64(9)).unwrap();
+        let mut other = Policy::new(3, 1, &cfg, Architecture::LocalSn, &method, &mut Rng::seed_from_u64(9)).unwrap();
         other.load(&path).unwrap();
         assert_eq!(other.critic.buffers(), policy.critic.buffers());
         let v = |p: &Policy| p.value(&x, false).unwrap().to_vec1::<f32>().unwrap();
         assert_eq!(v(&other), v(&policy));
+    }
+
+    #[test]
+    fn obs_norm_statistics_round_trip_bitwise_through_save_and_load() {
+        let cfg = PpoConfig { obs_norm: true, ..PpoConfig::default() };
+        let mut policy =
+            Policy::new(3, 2, &cfg, Architecture::Mlp, &MethodParams::default(), &mut Rng::seed_from_u64(1)).unwrap();
+        let raw = [0.5f32, -0.2, 3.0, 1.5, 7.0, -3.3, 0.1, 0.2, 0.3];
+        policy.obs_norm.as_mut().unwrap().update(&raw);
+        policy.obs_norm.as_mut().unwrap().update(&raw[..3]);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.safetensors");
+        policy.save(&path).unwrap();
+        let mut other =
+            Policy::new(3, 2, &cfg, Architecture::Mlp, &MethodParams::default(), &mut Rng::seed_from_u64(9)).unwrap();
+        assert_ne!(other.obs_norm, policy.obs_norm);
+        other.load(&path).unwrap();
+        let (a, b) = (policy.obs_norm.as_ref().unwrap(), other.obs_norm.as_ref().unwrap());
+        assert_eq!(a.count, b.count);
+        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!((bits(&a.mean), bits(&a.var)), (bits(&b.mean), bits(&b.var)));
+        // The action goes through the normaliser: same as the actor on normalised inputs.
+        let x = policy.obs_tensor(&a.normalize(&raw)).unwrap();
+        let direct: Vec<f32> = policy.actor.forward(&x, false).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+        assert_eq!(other.act_mean(&raw).unwrap(), direct);
+        assert_ne!(other.act_mean(&raw).unwrap(), {
+            let x = policy.obs_tensor(&raw).unwrap();
+            policy.actor.forward(&x, false).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap()
+        });
+        // A policy configured without the normaliser refuses the file, and vice versa.
+        let mut plain = Policy::new(
+            3,
+            2,
+            &PpoConfig::default(),
+            Architecture::Mlp,
+            &MethodParams::default(),
+            &mut Rng::seed_from_u64(1),
+        )
+        .unwrap();
+        assert!(plain.load(&path).unwrap_err().to_string().contains("obs_norm = false"));
+        plain.save(&path).unwrap();
+        assert!(other.load(&path).unwrap_err().to_string().contains("missing"));
     }
 }

@@ -15,7 +15,9 @@ use tasks::{VecEnv, VecStep};
 
 /// PPO hyperparameters. Defaults are Stable-Baselines3 2.x `PPO` / `ActorCriticPolicy`
 /// defaults (stable_baselines3/ppo/ppo.py, common/policies.py), which the paper used for the
-/// Gymnasium tasks.
+/// Gymnasium tasks; [`PpoConfig::robotics`] is rsl_rl's PPO as legged_gym configures it, which
+/// the robotics families default to (see `config.rs`). Every option added for rsl_rl defaults
+/// to SB3's behaviour, so `PpoConfig::default()` trains exactly as before.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct PpoConfig {
@@ -23,8 +25,12 @@ pub struct PpoConfig {
     pub n_envs: usize,
     /// Steps per environment per rollout (SB3 `n_steps=2048`).
     pub n_steps: usize,
-    /// Minibatch size (SB3 `batch_size=64`).
+    /// Minibatch size (SB3 `batch_size=64`). Ignored when `num_minibatches` is set.
     pub batch_size: usize,
+    /// Split each epoch into this many equal minibatches of `n_envs·n_steps / num_minibatches`
+    /// samples, dropping the remainder (rsl_rl `num_mini_batches`, legged_gym 4), so the
+    /// minibatch size follows `n_envs`. Unset (default): minibatches of `batch_size` (SB3).
+    pub num_minibatches: Option<usize>,
     /// Passes over each rollout (SB3 `n_epochs=10`).
     pub n_epochs: usize,
     /// Discount (SB3 `gamma=0.99`).
@@ -39,12 +45,36 @@ pub struct PpoConfig {
     pub vf_coef: f64,
     /// Global gradient-norm clip (SB3 `max_grad_norm=0.5`).
     pub max_grad_norm: f64,
-    /// Adam learning rate, constant (SB3 `learning_rate=3e-4`).
+    /// Adam learning rate (SB3 `learning_rate=3e-4`); the initial one under `adaptive_kl`.
     pub learning_rate: f64,
+    /// `constant` (SB3) or `adaptive_kl` (rsl_rl `schedule="adaptive"`, see [`adapt_learning_rate`]).
+    pub lr_schedule: LrSchedule,
+    /// Target KL of `adaptive_kl` (rsl_rl / legged_gym `desired_kl=0.01`).
+    pub desired_kl: f64,
+    /// Clip the value loss around the rollout's values with `clip_range` (rsl_rl
+    /// `use_clipped_value_loss`); see [`value_loss`]. SB3's `clip_range_vf=None` is off.
+    pub clip_value_loss: bool,
     /// Adam epsilon (SB3 `ActorCriticPolicy` sets 1e-5 for Adam).
     pub adam_eps: f64,
-    /// Normalise advantages per minibatch (SB3 `normalize_advantage=True`).
+    /// Normalise advantages (SB3 `normalize_advantage=True`), over `advantage_norm`.
     pub normalize_advantage: bool,
+    /// Over what `normalize_advantage` normalises: each `minibatch` (SB3; rsl_rl
+    /// `normalize_advantage_per_mini_batch=True`) or the whole rollout once, the `batch`
+    /// (rsl_rl's default, in `compute_returns`). Both use the unbiased std + 1e-8.
+    pub advantage_norm: AdvantageNorm,
+    /// A running observation normaliser in front of actor and critic (rsl_rl
+    /// `EmpiricalNormalization`, legged_gym `empirical_normalization`; [`crate::obs_norm`]).
+    /// Its statistics are updated from every rollout step's observations before the policy
+    /// acts, and the rollout stores the normalised observations (as rsl_rl's runner does), so
+    /// the update sees frozen statistics — and CAPS's σ and L2C2's ε then act in normalised
+    /// units, not the task's. Evaluation applies the saved statistics without updating them.
+    pub obs_norm: bool,
+    /// Threads for candle's matmuls (the learner). candle 0.11 reads `RAYON_NUM_THREADS` on
+    /// every matmul and gemm runs its tasks on the current rayon pool, so the training
+    /// commands set `RAYON_NUM_THREADS` (and so the global pool) from this before any thread
+    /// starts; env stepping keeps its own pool. 1 (default) suits the Gymnasium nets; see
+    /// `ppo::tests::update_wall_time` for the robotics nets.
+    pub learner_threads: usize,
     /// Critic hidden layers (SB3 MlpPolicy `net_arch` vf=[64, 64]). The actor's shape belongs
     /// to its architecture (`params.mlp`, `params.lipsnet`, ...).
     pub value_hidden: Vec<usize>,
@@ -60,6 +90,7 @@ impl Default for PpoConfig {
             n_envs: 1,
             n_steps: 2048,
             batch_size: 64,
+            num_minibatches: None,
             n_epochs: 10,
             gamma: 0.99,
             gae_lambda: 0.95,
@@ -68,8 +99,14 @@ impl Default for PpoConfig {
             vf_coef: 0.5,
             max_grad_norm: 0.5,
             learning_rate: 3e-4,
+            lr_schedule: LrSchedule::Constant,
+            desired_kl: 0.01,
+            clip_value_loss: false,
             adam_eps: 1e-5,
             normalize_advantage: true,
+            advantage_norm: AdvantageNorm::Minibatch,
+            obs_norm: false,
+            learner_threads: 1,
             value_hidden: vec![64, 64],
             value_activation: Activation::Tanh,
             log_std_init: 0.0,
@@ -77,7 +114,119 @@ impl Default for PpoConfig {
     }
 }
 
+/// How the learning rate moves during training.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LrSchedule {
+    Constant,
+    AdaptiveKl,
+}
+
+/// Where advantages are normalised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdvantageNorm {
+    Minibatch,
+    Batch,
+}
+
+/// rsl_rl's adaptive-KL bounds and factor (rsl_rl/algorithms/ppo.py).
+pub const ADAPTIVE_LR_MIN: f64 = 1e-5;
+pub const ADAPTIVE_LR_MAX: f64 = 1e-2;
+pub const ADAPTIVE_LR_FACTOR: f64 = 1.5;
+
+/// rsl_rl's adaptive learning rate, applied per minibatch before its step: the mean KL between
+/// the rollout-time and the current Gaussian above `2·desired` divides the rate by 1.5 (not
+/// below 1e-5), below `desired/2` (and positive) multiplies it by 1.5 (not above 1e-2).
+pub fn adapt_learning_rate(lr: f64, kl: f64, desired_kl: f64) -> f64 {
+    if kl > 2.0 * desired_kl {
+        (lr / ADAPTIVE_LR_FACTOR).max(ADAPTIVE_LR_MIN)
+    } else if kl < desired_kl / 2.0 && kl > 0.0 {
+        (lr * ADAPTIVE_LR_FACTOR).min(ADAPTIVE_LR_MAX)
+    } else {
+        lr
+    }
+}
+
+/// Mean over rows of KL(old ‖ new) between diagonal Gaussians, as rsl_rl computes it (with its
+/// `+1e-5` inside the log): `Σ_j ln(σ/σ_old + 1e-5) + (σ_old² + (μ_old − μ)²)/(2σ²) − ½`.
+/// `old_mean`, `mean` are row-major `(B, A)`; the stds are state-independent `(A,)`.
+pub fn gaussian_kl(old_mean: &[f32], old_std: &[f32], mean: &[f32], std: &[f32]) -> f64 {
+    let a = std.len();
+    let rows = mean.len() / a;
+    let per_dim: Vec<(f64, f64, f64)> = (0..a)
+        .map(|j| {
+            let (so, s) = (old_std[j] as f64, std[j] as f64);
+            ((s / so + 1e-5).ln(), so * so, 2.0 * s * s)
+        })
+        .collect();
+    let mut total = 0.0;
+    for (i, (mo, m)) in old_mean.iter().zip(mean).enumerate() {
+        let (log_ratio, so2, two_s2) = per_dim[i % a];
+        total += log_ratio + (so2 + (*mo as f64 - *m as f64).powi(2)) / two_s2 - 0.5;
+    }
+    total / rows.max(1) as f64
+}
+
+/// The critic's loss: `mean((R − v)²)` (SB3), or with `clip = Some(ε)` rsl_rl's clipped form
+/// `mean(max((v − R)², (v_old + clamp(v − v_old, −ε, ε) − R)²))`.
+pub fn value_loss(
+    values: &Tensor,
+    old_values: &Tensor,
+    returns: &Tensor,
+    clip: Option<f64>,
+) -> candle_core::Result<Tensor> {
+    let unclipped = (returns - values)?.sqr()?;
+    match clip {
+        None => unclipped.mean_all(),
+        Some(eps) => {
+            let clipped = (old_values + (values - old_values)?.clamp(-eps, eps)?)?;
+            unclipped.maximum(&(clipped - returns)?.sqr()?)?.mean_all()
+        }
+    }
+}
+
 impl PpoConfig {
+    /// rsl_rl's PPO with legged_gym's `LeggedRobotCfgPPO` (and rsl_rl's `ActorCritic` init):
+    /// the defaults of the robotics families. legged_gym runs 4096 envs on a GPU; 64 here is
+    /// what 2 CPU cores step at a useful rate — raise `n_envs` where there are more.
+    pub fn robotics() -> Self {
+        Self {
+            n_envs: 64,
+            n_steps: 24,
+            batch_size: 64 * 24 / 4,
+            num_minibatches: Some(4),
+            n_epochs: 5,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            clip_range: 0.2,
+            ent_coef: 0.01,
+            vf_coef: 1.0,
+            max_grad_norm: 1.0,
+            learning_rate: 1e-3,
+            lr_schedule: LrSchedule::AdaptiveKl,
+            desired_kl: 0.01,
+            clip_value_loss: true,
+            adam_eps: 1e-5,
+            normalize_advantage: true,
+            advantage_norm: AdvantageNorm::Batch,
+            obs_norm: true,
+            learner_threads: 1,
+            value_hidden: vec![512, 256, 128],
+            value_activation: Activation::Elu,
+            // rsl_rl init_noise_std = 1.0
+            log_std_init: 0.0,
+        }
+    }
+
+    /// Samples per minibatch and minibatches per epoch for a rollout of `n` samples.
+    pub fn minibatches(&self, n: usize) -> (usize, usize) {
+        match self.num_minibatches {
+            Some(k) => (n / k, k),
+            None => (self.batch_size, n.div_ceil(self.batch_size)),
+        }
+    }
+
     /// Reject values that cannot train, naming the field.
     pub fn validate(&self) -> Result<()> {
         let positive = [
@@ -91,12 +240,25 @@ impl PpoConfig {
                 bail!("{name} must be at least 1");
             }
         }
-        if self.batch_size > self.n_steps * self.n_envs {
-            bail!(
+        match self.num_minibatches {
+            Some(0) => bail!("ppo.num_minibatches must be at least 1"),
+            Some(k) if k > self.n_steps * self.n_envs => bail!(
+                "ppo.num_minibatches ({k}) exceeds the rollout size n_steps*n_envs ({})",
+                self.n_steps * self.n_envs
+            ),
+            Some(_) => {}
+            None if self.batch_size > self.n_steps * self.n_envs => bail!(
                 "ppo.batch_size ({}) exceeds the rollout size n_steps*n_envs ({})",
                 self.batch_size,
                 self.n_steps * self.n_envs
-            );
+            ),
+            None => {}
+        }
+        if self.learner_threads == 0 {
+            bail!("ppo.learner_threads must be at least 1");
+        }
+        if self.lr_schedule == LrSchedule::AdaptiveKl && !(self.desired_kl > 0.0 && self.desired_kl.is_finite()) {
+            bail!("ppo.desired_kl must be a positive number");
         }
         for (name, v, lo, hi) in [
             ("ppo.gamma", self.gamma, 0.0, 1.0),
@@ -134,6 +296,8 @@ pub struct IterationMetrics {
     pub approx_kl: f64,
     pub clip_fraction: f64,
     pub grad_norm: f64,
+    /// Adam's learning rate after the update (moves under `lr_schedule = "adaptive_kl"`).
+    pub learning_rate: f64,
     pub explained_variance: f64,
     pub std_mean: f64,
     pub fps: f64,
@@ -148,11 +312,17 @@ pub struct IterationMetrics {
 /// One rollout of `n_steps × n_envs` transitions, time-major (`index = t * n_envs + env`).
 #[derive(Default)]
 pub struct Rollout {
+    /// What the networks saw: normalised under `obs_norm` (with the statistics of that step).
     pub obs: Vec<f32>,
     /// The true successor s_{t+1} of each transition (the final observation when the episode
-    /// ended there; CAPS and L2C2 mask those rows).
+    /// ended there; CAPS and L2C2 mask those rows). Under `obs_norm`, normalised with the
+    /// statistics `obs` of the same transition used, so `next_obs − obs` is in one unit.
     pub next_obs: Vec<f32>,
     pub actions: Vec<f32>,
+    /// The actor's mean at rollout time, `(T·N, act_dim)`, and the std then (state-independent):
+    /// the "old" Gaussian of the adaptive-KL schedule.
+    pub means: Vec<f32>,
+    pub std: Vec<f32>,
     pub log_probs: Vec<f32>,
     pub rewards: Vec<f64>,
     /// The episode ended at this step (terminated or truncated).
@@ -254,6 +424,10 @@ struct CheckpointState {
     adam_v: Vec<Vec<u32>>,
     env_states: Vec<tasks::TaskState>,
     env_obs: Vec<f32>,
+    /// Adam's current learning rate as f64 bits (it moves under `adaptive_kl`); absent in
+    /// checkpoints written before the schedule existed, which ran at `ppo.learning_rate`.
+    #[serde(default)]
+    learning_rate_bits: Option<u64>,
 }
 
 /// Files of a checkpoint directory.
@@ -265,6 +439,14 @@ impl Trainer {
     /// generator; each training env from its own seed (see [`seeds`]).
     pub fn new(task: &str, cfg: PpoConfig, method: Method, seed: u64) -> Result<Self> {
         cfg.validate()?;
+        let threads = candle_core::utils::get_num_threads();
+        if threads != cfg.learner_threads {
+            eprintln!(
+                "warning: ppo.learner_threads = {} but candle's matmuls run on {threads} (RAYON_NUM_THREADS); \
+                 only the workbench's training commands set it from the config",
+                cfg.learner_threads
+            );
+        }
         let mut env = VecEnv::new(task, cfg.n_envs, 0)?;
         let (obs_dim, act_dim) = (env.spec().obs_dim(), env.spec().act_dim());
         let mut rng = Rng::seed_from_u64(seed);
@@ -306,11 +488,17 @@ impl Trainer {
         let log_std: Vec<f32> = self.policy.log_std.as_tensor().to_vec1()?;
         let std: Vec<f32> = log_std.iter().map(|l| l.exp()).collect();
         let logp_const: f64 = log_std.iter().map(|l| *l as f64).sum::<f64>() + act_dim as f64 * 0.918_938_533_204_672_7;
+        ro.std = std.clone();
         for _ in 0..self.cfg.n_steps {
-            let obs = self.policy.obs_tensor(&self.env.obs)?;
+            if let Some(norm) = &mut self.policy.obs_norm {
+                norm.update(&self.env.obs);
+            }
+            let net_obs = self.policy.normalize_obs(&self.env.obs).into_owned();
+            let obs = self.policy.obs_tensor(&net_obs)?;
             let mean: Vec<f32> = self.policy.actor.forward(&obs, false)?.flatten_all()?.to_vec1()?;
             let values: Vec<f32> = self.policy.value(&obs, false)?.to_vec1()?;
-            ro.obs.extend_from_slice(&self.env.obs);
+            ro.obs.extend_from_slice(&net_obs);
+            ro.means.extend_from_slice(&mean);
             for e in 0..n_envs {
                 let mut sq = 0f64;
                 for j in 0..act_dim {
@@ -328,8 +516,11 @@ impl Trainer {
             let truncated: Vec<usize> =
                 (0..n_envs).filter(|&e| step_out.truncated[e] && !step_out.terminated[e]).collect();
             let mut rewards = step_out.rewards.clone();
+            // The successors in network units, with this step's statistics.
+            let final_obs = self.policy.normalize_obs(&step_out.final_obs);
+            let next_env_obs = self.policy.normalize_obs(&self.env.obs);
             if !truncated.is_empty() {
-                let final_obs = self.policy.obs_tensor(&step_out.final_obs)?;
+                let final_obs = self.policy.obs_tensor(&final_obs)?;
                 let final_values: Vec<f32> = self.policy.value(&final_obs, false)?.to_vec1()?;
                 for e in truncated {
                     rewards[e] += self.cfg.gamma * final_values[e] as f64;
@@ -350,13 +541,15 @@ impl Trainer {
                     log.running_len[e] = 0;
                 }
                 ro.dones.push(done);
-                let successor = if done { &step_out.final_obs } else { &self.env.obs };
+                let successor = if done { &final_obs } else { &next_env_obs };
                 ro.next_obs.extend_from_slice(&successor[e * obs_dim..(e + 1) * obs_dim]);
             }
             ro.rewards.extend_from_slice(&rewards);
             ro.values.extend_from_slice(&values);
         }
-        let last_values: Vec<f32> = self.policy.value(&self.policy.obs_tensor(&self.env.obs)?, false)?.to_vec1()?;
+        // The last observation is counted into the statistics when the next rollout acts on it.
+        let last_obs = self.policy.obs_tensor(&self.policy.normalize_obs(&self.env.obs))?;
+        let last_values: Vec<f32> = self.policy.value(&last_obs, false)?.to_vec1()?;
         let (adv, ret) =
             gae(&ro.rewards, &ro.values, &ro.dones, &last_values, n_envs, self.cfg.gamma, self.cfg.gae_lambda);
         ro.advantages = adv;
@@ -372,9 +565,20 @@ impl Trainer {
         let not_done: Vec<f32> = ro.dones.iter().map(|&done| if done { 0.0 } else { 1.0 }).collect();
         let mut stats = UpdateStats::default();
         let mut indices: Vec<usize> = (0..n).collect();
+        // rsl_rl normalises the advantages over the whole rollout once (`compute_returns`).
+        let batch_normalized;
+        let rollout_advantages = if self.cfg.normalize_advantage && self.cfg.advantage_norm == AdvantageNorm::Batch {
+            let adv = Tensor::from_slice(&ro.advantages, n, &Device::Cpu)?;
+            batch_normalized = normalize(&adv)?.to_vec1::<f32>()?;
+            &batch_normalized
+        } else {
+            &ro.advantages
+        };
+        let per_minibatch_norm = self.cfg.normalize_advantage && self.cfg.advantage_norm == AdvantageNorm::Minibatch;
+        let (minibatch_size, minibatches) = self.cfg.minibatches(n);
         for _ in 0..self.cfg.n_epochs {
             shuffle(&mut indices, &mut self.rng);
-            for batch in indices.chunks(self.cfg.batch_size) {
+            for batch in indices.chunks(minibatch_size).take(minibatches) {
                 let b = batch.len();
                 let gather = |src: &[f32], width: usize| -> Vec<f32> {
                     batch.iter().flat_map(|&i| src[i * width..(i + 1) * width].iter().copied()).collect()
@@ -382,16 +586,30 @@ impl Trainer {
                 let obs = Tensor::from_vec(gather(&ro.obs, d), (b, d), &Device::Cpu)?;
                 let actions = Tensor::from_vec(gather(&ro.actions, a), (b, a), &Device::Cpu)?;
                 let old_log_prob = Tensor::from_vec(gather(&ro.log_probs, 1), b, &Device::Cpu)?;
-                let advantages = Tensor::from_vec(gather(&ro.advantages, 1), b, &Device::Cpu)?;
+                let advantages = Tensor::from_vec(gather(rollout_advantages, 1), b, &Device::Cpu)?;
                 let returns = Tensor::from_vec(gather(&ro.returns, 1), b, &Device::Cpu)?;
 
                 let mean = self.policy.actor.forward(&obs, true)?;
                 let log_prob = self.policy.log_prob(&mean, &actions)?;
                 let values = self.policy.value(&obs, true)?;
-                let advantages = if self.cfg.normalize_advantage { normalize(&advantages)? } else { advantages };
+
+                // rsl_rl: the KL to the rollout-time policy sets this minibatch's learning rate.
+                if self.cfg.lr_schedule == LrSchedule::AdaptiveKl {
+                    let now: Vec<f32> = mean.detach().flatten_all()?.to_vec1()?;
+                    let kl = gaussian_kl(&gather(&ro.means, a), &ro.std, &now, &self.policy.std()?);
+                    self.optimizer.lr = adapt_learning_rate(self.optimizer.lr, kl, self.cfg.desired_kl);
+                    stats.add("adaptive_kl", kl);
+                }
+
+                let advantages = if per_minibatch_norm { normalize(&advantages)? } else { advantages };
                 let (policy_loss, ratio) =
                     clipped_surrogate(&log_prob, &old_log_prob, &advantages, self.cfg.clip_range)?;
-                let value_loss = (returns - &values)?.sqr()?.mean_all()?;
+                let value_loss = if self.cfg.clip_value_loss {
+                    let old_values = Tensor::from_vec(gather(&ro.values, 1), b, &Device::Cpu)?;
+                    value_loss(&values, &old_values, &returns, Some(self.cfg.clip_range))?
+                } else {
+                    (returns - &values)?.sqr()?.mean_all()?
+                };
                 let entropy_loss = self.policy.entropy()?.neg()?;
                 let mut loss =
                     ((&policy_loss + (&entropy_loss * self.cfg.ent_coef)?)? + (&value_loss * self.cfg.vf_coef)?)?;
@@ -507,6 +725,7 @@ impl Trainer {
             approx_kl: core[4],
             clip_fraction: core[5],
             grad_norm: core[6],
+            learning_rate: self.optimizer.lr,
             explained_variance: explained_variance(&ro.values, &ro.returns),
             std_mean: self.policy.std()?.iter().map(|s| *s as f64).sum::<f64>() / self.policy.act_dim as f64,
             fps: ro.rewards.len() as f64 / start.elapsed().as_secs_f64(),
@@ -545,6 +764,7 @@ impl Trainer {
             adam_v: bits(v),
             env_states,
             env_obs,
+            learning_rate_bits: Some(self.optimizer.lr.to_bits()),
         };
         std::fs::write(dir.join(CHECKPOINT_STATE), serde_json::to_string(&state)?)?;
         Ok(())
@@ -562,6 +782,7 @@ impl Trainer {
             .set_moments(floats(state.adam_m), floats(state.adam_v), state.adam_steps)
             .map_err(anyhow::Error::msg)?;
         self.env.load_state(&state.env_states, &state.env_obs)?;
+        self.optimizer.lr = state.learning_rate_bits.map_or(self.cfg.learning_rate, f64::from_bits);
         self.rng = state.rng;
         self.timesteps = state.timesteps;
         self.iteration = state.iteration;
@@ -679,5 +900,146 @@ mod tests {
         assert!(bad.validate().unwrap_err().to_string().contains("ppo.batch_size"));
         let bad = PpoConfig { gamma: 1.5, ..PpoConfig::default() };
         assert!(bad.validate().unwrap_err().to_string().contains("ppo.gamma"));
+    }
+
+    #[test]
+    fn adaptive_kl_moves_the_rate_within_its_bounds_and_holds_inside_the_band() {
+        let d = 0.01;
+        assert_eq!(adapt_learning_rate(1e-3, 0.05, d), 1e-3 / 1.5, "KL > 2·desired lowers");
+        assert_eq!(adapt_learning_rate(1e-3, 0.001, d), 1e-3 * 1.5, "KL < desired/2 raises");
+        for kl in [0.005, 0.01, 0.02] {
+            assert_eq!(adapt_learning_rate(1e-3, kl, d), 1e-3, "KL {kl} is inside the band");
+        }
+        assert_eq!(adapt_learning_rate(1e-3, 0.0, d), 1e-3, "a zero KL (rsl_rl's `kl > 0`) leaves it");
+        let (mut up, mut down) = (1e-3, 1e-3);
+        for _ in 0..50 {
+            up = adapt_learning_rate(up, 1e-6, d);
+            down = adapt_learning_rate(down, 1.0, d);
+        }
+        assert_eq!((up, down), (ADAPTIVE_LR_MAX, ADAPTIVE_LR_MIN), "the rate sticks to its bounds");
+    }
+
+    #[test]
+    fn gaussian_kl_matches_the_closed_form() {
+        // One dim: σ_old = 1, σ = 2, μ_old − μ = 1 → ln 2 + (1 + 1)/8 − ½ (rsl_rl's +1e-5 aside).
+        let kl = gaussian_kl(&[1.0, 0.0], &[1.0], &[0.0, 0.0], &[2.0]);
+        let want = ((2.0f64 + 1e-5).ln() + 2.0 / 8.0 - 0.5 + (2.0f64 + 1e-5).ln() + 1.0 / 8.0 - 0.5) / 2.0;
+        assert!((kl - want).abs() < 1e-12, "{kl} vs {want}");
+        assert!(gaussian_kl(&[0.3, -1.0], &[0.5, 2.0], &[0.3, -1.0], &[0.5, 2.0]).abs() < 1e-4);
+    }
+
+    #[test]
+    fn clipped_value_loss_matches_a_hand_computed_case() {
+        let dev = Device::Cpu;
+        let t = |x: &[f32]| Tensor::new(x, &dev).unwrap();
+        let (v, v_old, ret) = (t(&[1.0, 0.5, 2.0]), t(&[0.0, 0.4, 2.5]), t(&[2.0, 0.0, 1.0]));
+        // v_clipped = v_old + clamp(v − v_old, ±0.2) = 0.2, 0.5, 2.3
+        // (v − R)² = 1, 0.25, 1; (v_clipped − R)² = 3.24, 0.25, 1.69 → max 3.24, 0.25, 1.69
+        let got = value_loss(&v, &v_old, &ret, Some(0.2)).unwrap().to_scalar::<f32>().unwrap();
+        assert!((got - (3.24 + 0.25 + 1.69) / 3.0).abs() < 1e-6, "{got}");
+        let plain = value_loss(&v, &v_old, &ret, None).unwrap().to_scalar::<f32>().unwrap();
+        assert!((plain - 2.25 / 3.0).abs() < 1e-6, "{plain}");
+    }
+
+    #[test]
+    fn minibatches_follow_num_minibatches_or_batch_size() {
+        let sb3 = PpoConfig::default();
+        assert_eq!(sb3.minibatches(2048), (64, 32));
+        assert_eq!(sb3.minibatches(100), (64, 2), "SB3 keeps the short last minibatch");
+        let rsl = PpoConfig::robotics();
+        assert_eq!(rsl.minibatches(64 * 24), (384, 4));
+        assert_eq!(rsl.minibatches(99), (24, 4), "rsl_rl drops the remainder");
+        let bad = PpoConfig { num_minibatches: Some(0), ..PpoConfig::robotics() };
+        assert!(bad.validate().unwrap_err().to_string().contains("ppo.num_minibatches"));
+        let bad = PpoConfig { learner_threads: 0, ..PpoConfig::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("ppo.learner_threads"));
+        assert!(PpoConfig::robotics().validate().is_ok());
+    }
+
+    fn robotics_small() -> PpoConfig {
+        PpoConfig { n_envs: 4, n_steps: 24, value_hidden: vec![64, 64], ..PpoConfig::robotics() }
+    }
+
+    fn param_bits(t: &Trainer) -> Vec<Vec<u32>> {
+        let named = t.policy.params.named();
+        named
+            .iter()
+            .map(|(_, v)| v.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap())
+            .map(|v| v.iter().map(|x| x.to_bits()).collect())
+            .collect()
+    }
+
+    #[test]
+    fn pendulum_with_the_robotics_options_trains_and_resumes_bitwise() {
+        let tmp = tempfile::tempdir().unwrap();
+        for name in ["vanilla", "caps"] {
+            let method = Method::new(name, methods::MethodParams::default()).unwrap().0;
+            let cfg = robotics_small();
+            let per = cfg.n_envs * cfg.n_steps;
+            let mut straight = Trainer::new("pendulum", cfg.clone(), method.clone(), 5).unwrap();
+            let all = straight.run(6 * per, &mut |_, _| Ok(())).unwrap();
+            assert_eq!(all.len(), 6);
+            for m in &all {
+                assert!(m.loss.is_finite() && m.value_loss.is_finite() && m.approx_kl.is_finite(), "{name}: {m:?}");
+            }
+            assert!(all.iter().any(|m| m.learning_rate != 1e-3), "{name}: the adaptive rate never moved");
+            let norm = straight.policy.obs_norm.as_ref().expect("obs_norm is on");
+            assert_eq!(norm.count as usize, 6 * per, "every rollout step's observations are counted once");
+
+            let mut first = Trainer::new("pendulum", cfg.clone(), method.clone(), 5).unwrap();
+            first.run(3 * per, &mut |_, _| Ok(())).unwrap();
+            let dir = tmp.path().join(name);
+            first.save_checkpoint(&dir).unwrap();
+            drop(first);
+            let mut resumed = Trainer::new("pendulum", cfg, method, 77).unwrap();
+            resumed.load_checkpoint(&dir).unwrap();
+            let rest = resumed.run(6 * per, &mut |_, _| Ok(())).unwrap();
+            assert_eq!(param_bits(&straight), param_bits(&resumed), "{name}: parameters differ after resume");
+            assert_eq!(straight.policy.obs_norm, resumed.policy.obs_norm, "{name}: statistics differ");
+            let bits = |m: &[IterationMetrics]| {
+                m.iter().map(|m| (m.loss.to_bits(), m.learning_rate.to_bits())).collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&all[3..]), bits(&rest), "{name}: iterations after the checkpoint differ");
+        }
+    }
+
+    /// One robotics-sized update (actor and critic [512, 256, 128] ELU, obs 48, act 12, 24×64
+    /// samples, 5 epochs × 4 minibatches). Run with each thread count, e.g.
+    /// `RAYON_NUM_THREADS=2 cargo test --release -p workbench --lib update_wall_time -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "a timing, not a check"]
+    fn update_wall_time() {
+        use rand::Rng as _;
+        let threads = candle_core::utils::get_num_threads();
+        let cfg = PpoConfig { learner_threads: threads, ..PpoConfig::robotics() };
+        let mut t = Trainer::new("pendulum", PpoConfig { n_envs: 1, ..cfg.clone() }, Method::vanilla(), 0).unwrap();
+        t.cfg = cfg.clone();
+        let params = methods::MethodParams::paper(methods::Family::Velocity);
+        let (d, a, n) = (48, 12, 24 * 64);
+        t.policy = Policy::new(d, a, &cfg, methods::Architecture::Mlp, &params, &mut t.rng).unwrap();
+        t.optimizer = Adam::new(t.policy.params.vars(), cfg.learning_rate, cfg.adam_eps).unwrap();
+        let mut rng = Rng::seed_from_u64(1);
+        let mut r = |k: usize| (0..k).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<_>>();
+        let ro = Rollout {
+            obs: r(n * d),
+            next_obs: r(n * d),
+            actions: r(n * a),
+            means: r(n * a),
+            std: vec![1.0; a],
+            log_probs: r(n).iter().map(|x| x - 11.0).collect(),
+            rewards: vec![0.0; n],
+            dones: vec![false; n],
+            values: r(n),
+            advantages: r(n),
+            returns: r(n),
+        };
+        t.update(&ro).unwrap(); // warm-up
+        let reps = 3;
+        let start = std::time::Instant::now();
+        for _ in 0..reps {
+            t.update(&ro).unwrap();
+        }
+        let s = start.elapsed().as_secs_f64() / reps as f64;
+        println!("update_wall_time: {threads} thread(s): {s:.3} s per update ({n} samples, 5 epochs x 4 minibatches)");
     }
 }

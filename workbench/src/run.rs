@@ -230,7 +230,7 @@ pub fn load(dir: &Path) -> Result<LoadedRun> {
     let spec = tasks::make(&config.task)?.spec().clone();
     // The initial weights are overwritten by the checkpoint; the seed only fixes the shapes.
     let (method, _) = config.resolved_method()?;
-    let policy = Policy::new(
+    let mut policy = Policy::new(
         spec.obs_dim(),
         spec.act_dim(),
         &config.ppo,
