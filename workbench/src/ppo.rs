@@ -1006,6 +1006,9 @@ mod tests {
     /// One robotics-sized update (actor and critic [512, 256, 128] ELU, obs 48, act 12, 24×64
     /// samples, 5 epochs × 4 minibatches). Run with each thread count, e.g.
     /// `RAYON_NUM_THREADS=2 cargo test --release -p workbench --lib update_wall_time -- --ignored --nocapture`.
+    /// Measured on the 2-core dev box while other builds ran (load ≈ 5.7): 1 thread 0.61–0.64 s,
+    /// 2 threads 1.3–2.0 s per update — under contention the second thread only costs; measure
+    /// again on an idle machine before raising `learner_threads`.
     #[test]
     #[ignore = "a timing, not a check"]
     fn update_wall_time() {
