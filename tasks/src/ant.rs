@@ -138,6 +138,10 @@ impl Task for Ant {
         self.sim.load_state(s, "ant")
     }
 
+    fn simulate(&mut self, action: &[f32]) {
+        self.sim.do_simulation(action);
+    }
+
     fn physics(&self) -> Option<&Physics> {
         Some(&self.sim.data)
     }

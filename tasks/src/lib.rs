@@ -146,6 +146,15 @@ pub trait Task: Send {
         Vec::new()
     }
 
+    /// Advance the simulation one control step under `action` and nothing else: no
+    /// observation, reward or reset (`workbench perf`'s raw-physics rate). MuJoCo tasks write
+    /// ctrl and call `mj_step` (robots through their PD, which is part of the actuator);
+    /// analytic tasks just step.
+    fn simulate(&mut self, action: &[f32]) {
+        let mut obs = vec![0.0; self.spec().obs_dim()];
+        self.step(action, &mut obs);
+    }
+
     /// The MuJoCo state, for tasks that have one (rendering and inspection).
     fn physics(&self) -> Option<&mujoco_env::Physics> {
         None

@@ -127,6 +127,10 @@ impl Task for Reacher {
         self.sim.load_state(s, "reacher")
     }
 
+    fn simulate(&mut self, action: &[f32]) {
+        self.sim.do_simulation(action);
+    }
+
     fn physics(&self) -> Option<&Physics> {
         Some(&self.sim.data)
     }

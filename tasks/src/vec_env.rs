@@ -60,6 +60,18 @@ impl VecEnv {
         Self { envs, spec, obs, critic_obs, pool }
     }
 
+    /// Step on `threads` workers from now on (0 = [`cores`]); results do not depend on it.
+    pub fn set_threads(&mut self, threads: usize) {
+        let threads = if threads == 0 { cores() } else { threads };
+        let parallel = self.envs.len() > 1 && threads > 1 && self.spec.substeps > 0;
+        self.pool =
+            parallel.then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("env thread pool"));
+    }
+
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
+    }
+
     pub fn spec(&self) -> &TaskSpec {
         &self.spec
     }

@@ -146,7 +146,8 @@ pub struct VelocityConfig {
     pub soft_dof_pos_limit: f64,
     /// Clip the per-step sum at zero before the termination term (legged_gym `only_positive_rewards`).
     pub only_positive_rewards: bool,
-    /// Give the critic the clean state plus contacts, height and the dynamics draw.
+    /// Give the critic the clean state plus contacts, height and the dynamics draw (off by
+    /// default, as legged_gym's flat task: its critic sees the policy's noisy observation).
     pub privileged_critic: bool,
     /// Reset joints at `default × U(lo, hi)` (legged_gym [0.5, 1.5]).
     pub reset_joint_scale: [f64; 2],
@@ -168,7 +169,7 @@ impl Default for VelocityConfig {
             feet_air_time_target: 0.5,
             soft_dof_pos_limit: 0.9,
             only_positive_rewards: true,
-            privileged_critic: true,
+            privileged_critic: false,
             reset_joint_scale: [0.5, 1.5],
             reset_base_vel: 0.5,
             metric_settle_s: 1.0,
@@ -672,6 +673,10 @@ impl Task for Velocity {
         self.ep = Episode::from_flat(&rest[..Episode::LEN]).ok_or_else(bad)?;
         self.terms.copy_from_slice(&rest[Episode::LEN..]);
         self.robot.sim.load_state(s, NAME)
+    }
+
+    fn simulate(&mut self, action: &[f32]) {
+        self.robot.apply(action);
     }
 
     fn physics(&self) -> Option<&Physics> {

@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use workbench::smoothness::{self, Convention};
-use workbench::{bench, config::TrainConfig, csvio, display, eval, perf, ppo::PpoConfig, report, run};
+use workbench::{bench, config::TrainConfig, csvio, display, eval, perf, report, run};
 
 #[derive(Parser)]
 #[command(
@@ -134,9 +134,10 @@ enum Command {
         /// Timed PPO iterations (after one warm-up iteration).
         #[arg(long, default_value_t = 2)]
         iterations: usize,
-        /// Parallel environments.
-        #[arg(long, default_value_t = 1)]
-        n_envs: usize,
+        /// Parallel environments (default: the task family's PPO preset, e.g. 1 for
+        /// Gymnasium tasks, 64 for robots).
+        #[arg(long)]
+        n_envs: Option<usize>,
         /// Instead: time one PPO update of each of the paper's eight methods, relative to Vanilla.
         #[arg(long)]
         update_cost: bool,
@@ -295,7 +296,7 @@ fn real_main() -> Result<()> {
         }
         Command::Rollout { task, seed, actions, out } => rollout_cmd(&task, seed, &actions, &out)?,
         Command::Perf { task, iterations, n_envs, update_cost } => {
-            let cfg = PpoConfig { n_envs, ..PpoConfig::default() };
+            let cfg = perf::preset_for(&task, n_envs)?;
             let task = tasks::TaskParams::named(&task);
             if update_cost {
                 let presets: Vec<&str> = methods::method::PRESETS.iter().map(|p| p.0).collect();

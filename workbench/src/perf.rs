@@ -1,9 +1,15 @@
-//! `workbench perf`: how close the training loop comes to the raw physics rate.
+//! `workbench perf`: how close the training loop comes to the raw physics rate, and how the
+//! rollout scales with cores.
 //!
-//! Both figures come from one process: the PPO loop (rollout + update, SB3 defaults) in env
-//! steps per second, and bare `mj_step` calls of the same model with the same substeps, the
-//! same number of envs and the same thread pool, also in env steps per second.
+//! All figures come from one process and one task configuration (the task family's PPO
+//! preset, as `train` resolves it):
+//! - the PPO loop (rollout + update) in env steps per second;
+//! - the rollout alone on 1, 2, ... cores (policy inference and env stepping);
+//! - the raw physics: fresh copies of the envs, restored to the rollout's starting states,
+//!   replaying the same actions through `Task::simulate` (ctrl, PD and `mj_step` only) on all
+//!   cores.
 
+use crate::config::TrainConfig;
 use crate::ppo::{PpoConfig, Trainer};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
@@ -14,17 +20,33 @@ use std::time::Instant;
 pub struct PerfReport {
     pub task: String,
     pub n_envs: usize,
+    /// Cores the training and raw figures use.
     pub threads: usize,
     pub substeps: usize,
     /// Environment steps per second of the whole PPO loop (rollout and update).
     pub train_env_steps_per_s: f64,
-    /// Rollout alone (policy inference and env stepping), env steps per second.
+    /// The rollout alone on all `threads` cores, env steps per second.
     pub rollout_env_steps_per_s: f64,
-    /// Bare `mj_step` of the same model, in env steps per second (substeps per env step).
+    /// The same rollout on 1, 2, ... cores: (cores, env steps per second).
+    pub rollout_scaling: Vec<(usize, f64)>,
+    /// Rollout on the most cores over rollout on one.
+    pub rollout_speedup: f64,
+    /// Bare simulation of the same envs and actions, in env steps per second.
     pub raw_physics_env_steps_per_s: f64,
     /// train / raw.
     pub ratio: f64,
+    /// rollout / raw.
+    pub rollout_ratio: f64,
     pub iterations: usize,
+}
+
+/// The PPO configuration `train` would use for the task (its family's preset), with `n_envs`.
+pub fn preset_for(task: &str, n_envs: Option<usize>) -> Result<PpoConfig> {
+    let mut overrides = vec![format!("task={}", toml::Value::String(task.to_string()))];
+    if let Some(n) = n_envs {
+        overrides.push(format!("ppo.n_envs={n}"));
+    }
+    Ok(TrainConfig::resolve(None, &overrides)?.ppo)
 }
 
 pub fn run(task: &tasks::TaskParams, cfg: PpoConfig, iterations: usize) -> Result<PerfReport> {
@@ -33,12 +55,11 @@ pub fn run(task: &tasks::TaskParams, cfg: PpoConfig, iterations: usize) -> Resul
     if spec.substeps == 0 {
         bail!("task '{}' is analytic (no MuJoCo physics to compare with); pick a MuJoCo task", task.name);
     }
+    let cores = tasks::vec_env::cores().min(cfg.n_envs).max(1);
     trainer.iterate()?; // warm up allocations and caches
-    // The raw measurement replays exactly the controls the policy applied, from the same
-    // starting states, so both figures simulate comparable contact situations.
-    let start_states: Vec<_> = trainer.env.tasks().iter().map(|t| t.physics().expect("MuJoCo task").clone()).collect();
+    let start_states = trainer.env.save_state();
     let (mut train_time, mut rollout_time) = (0.0, 0.0);
-    let mut controls: Vec<f32> = Vec::new();
+    let mut actions: Vec<f32> = Vec::new();
     for _ in 0..iterations {
         let t0 = Instant::now();
         let ro = trainer.collect_rollout()?;
@@ -46,51 +67,62 @@ pub fn run(task: &tasks::TaskParams, cfg: PpoConfig, iterations: usize) -> Resul
         trainer.update(&ro)?;
         rollout_time += (t1 - t0).as_secs_f64();
         train_time += t0.elapsed().as_secs_f64();
-        controls.extend_from_slice(&ro.actions);
+        actions.extend_from_slice(&ro.actions);
     }
-    for row in controls.chunks_mut(spec.act_dim()) {
+    for row in actions.chunks_mut(spec.act_dim()) {
         spec.action.clip(row);
     }
-    let steps = controls.len() / spec.act_dim();
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(cfg.n_envs);
-    let raw = raw_physics_rate(start_states, &controls, spec.act_dim(), spec.substeps, threads)?;
-    let train = steps as f64 / train_time;
+    let steps = actions.len() / spec.act_dim();
+    // Rollout scaling: the same rollouts again on 1..=cores threads.
+    let mut rollout_scaling = Vec::new();
+    for threads in 1..=cores {
+        trainer.env.set_threads(threads);
+        let t0 = Instant::now();
+        for _ in 0..iterations {
+            trainer.collect_rollout()?;
+        }
+        rollout_scaling.push((threads, steps as f64 / t0.elapsed().as_secs_f64()));
+    }
+    let raw = raw_physics_rate(task, &start_states.0, &actions, spec.act_dim(), cores)?;
+    let (train, rollout) = (steps as f64 / train_time, steps as f64 / rollout_time);
+    let speedup = rollout_scaling.last().map_or(1.0, |l| l.1) / rollout_scaling[0].1;
     Ok(PerfReport {
         task: task.name.clone(),
         n_envs: cfg.n_envs,
-        threads,
+        threads: cores,
         substeps: spec.substeps,
         train_env_steps_per_s: train,
-        rollout_env_steps_per_s: steps as f64 / rollout_time,
+        rollout_env_steps_per_s: rollout,
+        rollout_scaling,
+        rollout_speedup: speedup,
         raw_physics_env_steps_per_s: raw,
         ratio: train / raw,
+        rollout_ratio: rollout / raw,
         iterations,
     })
 }
 
-/// `substeps` bare `mj_step` calls per env step on each env's data, driven by the recorded
-/// controls (time-major `[step, env, act]`), on `threads` threads; env steps per second.
+/// Fresh envs restored to `states`, replaying `actions` (time-major `[step, env, act]`) with
+/// `Task::simulate` on `threads` threads; env steps per second.
 fn raw_physics_rate(
-    mut datas: Vec<tasks::mujoco_env::Physics>,
-    controls: &[f32],
+    task: &tasks::TaskParams,
+    states: &[tasks::TaskState],
+    actions: &[f32],
     act_dim: usize,
-    substeps: usize,
     threads: usize,
 ) -> Result<f64> {
-    let n_envs = datas.len();
-    let steps_per_env = controls.len() / act_dim / n_envs;
+    let n_envs = states.len();
+    let mut envs: Vec<Box<dyn tasks::Task>> = (0..n_envs).map(|_| tasks::make_with(task)).collect::<Result<_, _>>()?;
+    for (env, s) in envs.iter_mut().zip(states) {
+        env.load_state(s)?;
+    }
+    let steps_per_env = actions.len() / act_dim / n_envs;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;
     let t0 = Instant::now();
     pool.install(|| {
-        datas.par_iter_mut().enumerate().for_each(|(e, d)| {
+        envs.par_iter_mut().enumerate().for_each(|(e, env)| {
             for t in 0..steps_per_env {
-                let row = &controls[(t * n_envs + e) * act_dim..][..act_dim];
-                for (c, u) in d.ctrl_mut().iter_mut().zip(row) {
-                    *c = *u as f64;
-                }
-                for _ in 0..substeps {
-                    d.step();
-                }
+                env.simulate(&actions[(t * n_envs + e) * act_dim..][..act_dim]);
             }
         })
     });

@@ -1055,7 +1055,8 @@ mod tests {
             let method = Method::new(name, methods::MethodParams::default()).unwrap().0;
             let cfg = robotics_small();
             let per = cfg.n_envs * cfg.n_steps;
-            let mut straight = Trainer::new("pendulum", cfg.clone(), method.clone(), 5).unwrap();
+            let mut straight =
+                Trainer::new(&tasks::TaskParams::named("pendulum"), cfg.clone(), method.clone(), 5).unwrap();
             let all = straight.run(6 * per, &mut |_, _| Ok(())).unwrap();
             assert_eq!(all.len(), 6);
             for m in &all {
@@ -1065,12 +1066,13 @@ mod tests {
             let norm = straight.policy.obs_norm.as_ref().expect("obs_norm is on");
             assert_eq!(norm.count as usize, 6 * per, "every rollout step's observations are counted once");
 
-            let mut first = Trainer::new("pendulum", cfg.clone(), method.clone(), 5).unwrap();
+            let mut first =
+                Trainer::new(&tasks::TaskParams::named("pendulum"), cfg.clone(), method.clone(), 5).unwrap();
             first.run(3 * per, &mut |_, _| Ok(())).unwrap();
             let dir = tmp.path().join(name);
             first.save_checkpoint(&dir).unwrap();
             drop(first);
-            let mut resumed = Trainer::new("pendulum", cfg, method, 77).unwrap();
+            let mut resumed = Trainer::new(&tasks::TaskParams::named("pendulum"), cfg, method, 77).unwrap();
             resumed.load_checkpoint(&dir).unwrap();
             let rest = resumed.run(6 * per, &mut |_, _| Ok(())).unwrap();
             assert_eq!(param_bits(&straight), param_bits(&resumed), "{name}: parameters differ after resume");
@@ -1094,7 +1096,13 @@ mod tests {
         use rand::Rng as _;
         let threads = candle_core::utils::get_num_threads();
         let cfg = PpoConfig { learner_threads: threads, ..PpoConfig::robotics() };
-        let mut t = Trainer::new("pendulum", PpoConfig { n_envs: 1, ..cfg.clone() }, Method::vanilla(), 0).unwrap();
+        let mut t = Trainer::new(
+            &tasks::TaskParams::named("pendulum"),
+            PpoConfig { n_envs: 1, ..cfg.clone() },
+            Method::vanilla(),
+            0,
+        )
+        .unwrap();
         t.cfg = cfg.clone();
         let params = methods::MethodParams::paper(methods::Family::Velocity);
         let (d, a, n) = (48, 12, 24 * 64);

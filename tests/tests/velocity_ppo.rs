@@ -1,0 +1,58 @@
+//! The robotics PPO on the velocity task: every method combination runs, and a short run
+//! resumes bitwise from a checkpoint (policy, optimiser, normaliser, envs with their DR draws).
+
+use methods::{Architecture, Family, Method, MethodParams, Regularizer};
+use tasks::TaskParams;
+use workbench::ppo::{PpoConfig, Trainer};
+
+/// The velocity task with short episodes, so resets (and new DR draws) happen inside a rollout.
+fn velocity() -> TaskParams {
+    let mut p = TaskParams::named("velocity");
+    p.options = "episode_s = 0.2".parse().unwrap();
+    p
+}
+
+fn small() -> PpoConfig {
+    PpoConfig { n_envs: 2, n_steps: 12, ..PpoConfig::robotics() }
+}
+
+#[test]
+fn all_twelve_combinations_run_a_velocity_iteration_without_nan() {
+    for a in Architecture::ALL {
+        for r in Regularizer::ALL {
+            let label = format!("{}+{}", a.name(), r.name());
+            let params = MethodParams::paper(Family::Velocity);
+            let (method, _) = Method::new(&label, params).unwrap();
+            let mut t = Trainer::new(&velocity(), small(), method, 3).unwrap();
+            let m = t.iterate().unwrap();
+            assert!(m.loss.is_finite() && m.value_loss.is_finite() && m.approx_kl.is_finite(), "{label}: {m:?}");
+            assert!(m.method.values().all(|v| v.is_finite()), "{label}: {:?}", m.method);
+            assert!(m.reward_terms.contains_key("reward/tracking_lin_vel"), "{label}: terms not logged");
+            assert_eq!(m.physics_warnings, 0, "{label}");
+        }
+    }
+}
+
+#[test]
+fn a_short_velocity_run_resumes_bitwise() {
+    let tmp = tempfile::tempdir().unwrap();
+    let method = Method::vanilla();
+    let cfg = small();
+    let per = cfg.n_envs * cfg.n_steps;
+    let mut straight = Trainer::new(&velocity(), cfg.clone(), method.clone(), 4).unwrap();
+    let all = straight.run(4 * per, &mut |_, _| Ok(())).unwrap();
+    assert!(all.last().unwrap().episodes > 0, "episodes should end inside the run");
+    let mut first = Trainer::new(&velocity(), cfg.clone(), method.clone(), 4).unwrap();
+    first.run(2 * per, &mut |_, _| Ok(())).unwrap();
+    first.save_checkpoint(&tmp.path().join("c")).unwrap();
+    drop(first);
+    let mut resumed = Trainer::new(&velocity(), cfg, method, 99).unwrap();
+    resumed.load_checkpoint(&tmp.path().join("c")).unwrap();
+    let rest = resumed.run(4 * per, &mut |_, _| Ok(())).unwrap();
+    let bits = |m: &[workbench::ppo::IterationMetrics]| -> Vec<(u64, u64, u64)> {
+        m.iter().map(|m| (m.loss.to_bits(), m.ep_return_mean.to_bits(), m.learning_rate.to_bits())).collect()
+    };
+    assert_eq!(bits(&all[2..]), bits(&rest));
+    assert_eq!(straight.env.save_state(), resumed.env.save_state(), "env states (with DR draws) differ");
+    assert_eq!(straight.policy.obs_norm, resumed.policy.obs_norm);
+}
