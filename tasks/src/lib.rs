@@ -17,7 +17,7 @@ pub mod velocity;
 
 pub use params::TaskParams;
 pub use registry::{TaskInfo, make, make_with, registry};
-pub use vec_env::{VecEnv, VecStep};
+pub use vec_env::{VecEnv, VecEnvState, VecStep};
 
 /// A box-shaped space: per-dimension inclusive bounds (may be infinite).
 #[derive(Debug, Clone, PartialEq)]

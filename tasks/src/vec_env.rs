@@ -167,22 +167,33 @@ impl VecEnv {
     }
 
     /// Every env's state and the current observations (a checkpoint).
-    pub fn save_state(&self) -> (Vec<crate::TaskState>, Vec<f32>) {
-        (self.envs.iter().map(|e| e.save_state()).collect(), self.obs.clone())
+    pub fn save_state(&self) -> VecEnvState {
+        VecEnvState {
+            tasks: self.envs.iter().map(|e| e.save_state()).collect(),
+            obs: self.obs.clone(),
+            critic_obs: self.critic_obs.clone(),
+        }
     }
 
-    pub fn load_state(&mut self, states: &[crate::TaskState], obs: &[f32]) -> Result<(), TaskError> {
-        if states.len() != self.envs.len() || obs.len() != self.obs.len() {
+    /// Restore [`VecEnv::save_state`]. The critic observations are restored as saved, not
+    /// recomputed: after `mj_step` the sensors hold the step's pre-integration values, which
+    /// a fresh forward pass would not reproduce.
+    pub fn load_state(&mut self, s: &VecEnvState) -> Result<(), TaskError> {
+        if s.tasks.len() != self.envs.len() || s.obs.len() != self.obs.len() {
             return Err(TaskError::State {
                 task: self.spec.name,
-                reason: format!("{} env states for {} envs", states.len(), self.envs.len()),
+                reason: format!("{} env states for {} envs", s.tasks.len(), self.envs.len()),
             });
         }
-        for (env, s) in self.envs.iter_mut().zip(states) {
-            env.load_state(s)?;
+        for (env, t) in self.envs.iter_mut().zip(&s.tasks) {
+            env.load_state(t)?;
         }
-        self.obs.copy_from_slice(obs);
-        self.refresh_critic_obs();
+        self.obs.copy_from_slice(&s.obs);
+        if s.critic_obs.len() == self.critic_obs.len() {
+            self.critic_obs.copy_from_slice(&s.critic_obs);
+        } else {
+            self.refresh_critic_obs();
+        }
         Ok(())
     }
 
@@ -190,6 +201,15 @@ impl VecEnv {
     pub fn instability_warnings(&self) -> u64 {
         self.envs.iter().map(|e| e.instability_warnings()).sum()
     }
+}
+
+/// A [`VecEnv`] checkpoint: each env's state and the observations the policy acts on next.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct VecEnvState {
+    pub tasks: Vec<crate::TaskState>,
+    pub obs: Vec<f32>,
+    #[serde(default)]
+    pub critic_obs: Vec<f32>,
 }
 
 /// What one env's step writes besides its observation rows.

@@ -5,10 +5,11 @@ use methods::{Architecture, Family, Method, MethodParams, Regularizer};
 use tasks::TaskParams;
 use workbench::ppo::{PpoConfig, Trainer};
 
-/// The velocity task with short episodes, so resets (and new DR draws) happen inside a rollout.
-fn velocity() -> TaskParams {
+/// The velocity task with short episodes, so resets (and new DR draws) happen inside a rollout;
+/// `privileged` gives the critic its own observation.
+fn velocity_with(privileged: bool) -> TaskParams {
     let mut p = TaskParams::named("velocity");
-    p.options = "episode_s = 0.2".parse().unwrap();
+    p.options = format!("episode_s = 0.2\nprivileged_critic = {privileged}").parse().unwrap();
     p
 }
 
@@ -18,12 +19,13 @@ fn small() -> PpoConfig {
 
 #[test]
 fn all_twelve_combinations_run_a_velocity_iteration_without_nan() {
-    for a in Architecture::ALL {
+    for (i, a) in Architecture::ALL.into_iter().enumerate() {
         for r in Regularizer::ALL {
             let label = format!("{}+{}", a.name(), r.name());
             let params = MethodParams::paper(Family::Velocity);
             let (method, _) = Method::new(&label, params).unwrap();
-            let mut t = Trainer::new(&velocity(), small(), method, 3).unwrap();
+            // Half the architectures with a privileged critic (L2C2's critic term is 0 there).
+            let mut t = Trainer::new(&velocity_with(i % 2 == 1), small(), method, 3).unwrap();
             let m = t.iterate().unwrap();
             assert!(m.loss.is_finite() && m.value_loss.is_finite() && m.approx_kl.is_finite(), "{label}: {m:?}");
             assert!(m.method.values().all(|v| v.is_finite()), "{label}: {:?}", m.method);
@@ -35,6 +37,13 @@ fn all_twelve_combinations_run_a_velocity_iteration_without_nan() {
 
 #[test]
 fn a_short_velocity_run_resumes_bitwise() {
+    for privileged in [false, true] {
+        resumes_bitwise(&velocity_with(privileged));
+    }
+}
+
+fn resumes_bitwise(velocity: &TaskParams) {
+    let velocity = || velocity.clone();
     let tmp = tempfile::tempdir().unwrap();
     let method = Method::vanilla();
     let cfg = small();
@@ -55,4 +64,9 @@ fn a_short_velocity_run_resumes_bitwise() {
     assert_eq!(bits(&all[2..]), bits(&rest));
     assert_eq!(straight.env.save_state(), resumed.env.save_state(), "env states (with DR draws) differ");
     assert_eq!(straight.policy.obs_norm, resumed.policy.obs_norm);
+    assert_eq!(straight.policy.critic_obs_norm, resumed.policy.critic_obs_norm);
+    if velocity().options["privileged_critic"].as_bool() == Some(true) {
+        assert_eq!(straight.policy.critic_obs_dim, Some(tasks::velocity::CRITIC_OBS_DIM));
+        assert!(straight.policy.critic_obs_norm.is_some());
+    }
 }

@@ -83,7 +83,7 @@ pub fn run(task: &tasks::TaskParams, cfg: PpoConfig, iterations: usize) -> Resul
         }
         rollout_scaling.push((threads, steps as f64 / t0.elapsed().as_secs_f64()));
     }
-    let raw = raw_physics_rate(task, &start_states.0, &actions, spec.act_dim(), cores)?;
+    let raw = raw_physics_rate(task, &start_states.tasks, &actions, spec.act_dim(), cores)?;
     let (train, rollout) = (steps as f64 / train_time, steps as f64 / rollout_time);
     let speedup = rollout_scaling.last().map_or(1.0, |l| l.1) / rollout_scaling[0].1;
     Ok(PerfReport {

@@ -14,6 +14,8 @@ const BUFFER_PREFIX: &str = "buffer.";
 const CRITIC_PREFIX: &str = "critic.";
 /// ... and the observation normaliser's statistics (f64) this one.
 const OBS_NORM_PREFIX: &str = "obs_norm.";
+/// ... and the privileged critic observation's normaliser this one.
+const CRITIC_OBS_NORM_PREFIX: &str = "critic_obs_norm.";
 
 pub struct Policy {
     pub actor: ActorMean,
@@ -26,6 +28,10 @@ pub struct Policy {
     /// updates it while collecting a rollout; everything else only applies it
     /// ([`Policy::normalize_obs`], [`Policy::act_mean`]).
     pub obs_norm: Option<ObsNorm>,
+    /// With a privileged critic observation (`Task::critic_observation`): its size, and its own
+    /// normaliser under `ppo.obs_norm`. `None` = the critic sees the policy's observation.
+    pub critic_obs_dim: Option<usize>,
+    pub critic_obs_norm: Option<ObsNorm>,
     pub obs_dim: usize,
     pub act_dim: usize,
 }
@@ -44,6 +50,21 @@ impl Policy {
         method: &MethodParams,
         rng: &mut Rng,
     ) -> Result<Self> {
+        Self::asymmetric(obs_dim, None, act_dim, cfg, arch, method, rng)
+    }
+
+    /// [`Policy::new`] with a critic on a privileged observation of `critic_obs_dim` values
+    /// (asymmetric actor-critic) when given.
+    pub fn asymmetric(
+        obs_dim: usize,
+        critic_obs_dim: Option<usize>,
+        act_dim: usize,
+        cfg: &PpoConfig,
+        arch: Architecture,
+        method: &MethodParams,
+        rng: &mut Rng,
+    ) -> Result<Self> {
+        let critic_in = critic_obs_dim.unwrap_or(obs_dim);
         let mut params = ParamStore::new();
         let actor = ActorMean::new(&mut params, "actor", (obs_dim, act_dim), arch, method, rng)?;
         let log_std = params.add("log_std", vec![cfg.log_std_init as f32; act_dim], &[act_dim])?;
@@ -53,13 +74,15 @@ impl Policy {
                 activation: cfg.value_activation,
                 ..method.local_sn.clone()
             };
-            ActorMean::LocalSn(methods::local_sn::LocalSn::new(&mut params, "critic", obs_dim, 1, &sn, rng)?)
+            ActorMean::LocalSn(methods::local_sn::LocalSn::new(&mut params, "critic", critic_in, 1, &sn, rng)?)
         } else {
-            let mlp = Mlp::new(&mut params, "critic", (obs_dim, &cfg.value_hidden, 1), cfg.value_activation, 1.0, rng)?;
+            let mlp =
+                Mlp::new(&mut params, "critic", (critic_in, &cfg.value_hidden, 1), cfg.value_activation, 1.0, rng)?;
             ActorMean::Mlp(mlp)
         };
         let obs_norm = cfg.obs_norm.then(|| ObsNorm::new(obs_dim));
-        Ok(Self { actor, log_std, critic, params, obs_norm, obs_dim, act_dim })
+        let critic_obs_norm = critic_obs_dim.filter(|_| cfg.obs_norm).map(ObsNorm::new);
+        Ok(Self { actor, log_std, critic, params, obs_norm, critic_obs_dim, critic_obs_norm, obs_dim, act_dim })
     }
 
     /// Raw observations as the networks see them: through the frozen normaliser when there is
@@ -76,6 +99,20 @@ impl Policy {
     pub fn act_mean(&self, obs: &[f32]) -> Result<Vec<f32>> {
         let x = self.obs_tensor(&self.normalize_obs(obs))?;
         self.actor.forward(&x, false)?.flatten_all()?.to_vec1()
+    }
+
+    /// Privileged critic observations as the critic sees them (through their normaliser).
+    pub fn normalize_critic_obs<'a>(&self, obs: &'a [f32]) -> std::borrow::Cow<'a, [f32]> {
+        match &self.critic_obs_norm {
+            Some(n) => std::borrow::Cow::Owned(n.normalize(obs)),
+            None => std::borrow::Cow::Borrowed(obs),
+        }
+    }
+
+    /// Critic inputs as a `(B, critic input)` tensor.
+    pub fn critic_tensor(&self, obs: &[f32]) -> Result<Tensor> {
+        let d = self.critic_obs_dim.unwrap_or(self.obs_dim);
+        Tensor::from_slice(obs, (obs.len() / d, d), &Device::Cpu)
     }
 
     /// Observations as a `(B, obs_dim)` tensor.
@@ -114,9 +151,11 @@ impl Policy {
             let n = values.len();
             map.insert(format!("{BUFFER_PREFIX}{name}"), Tensor::from_vec(values, n, &Device::Cpu)?);
         }
-        for (name, values) in self.obs_norm.iter().flat_map(|n| n.buffers()) {
-            let n = values.len();
-            map.insert(format!("{BUFFER_PREFIX}{OBS_NORM_PREFIX}{name}"), Tensor::from_vec(values, n, &Device::Cpu)?);
+        for (prefix, norm) in [(OBS_NORM_PREFIX, &self.obs_norm), (CRITIC_OBS_NORM_PREFIX, &self.critic_obs_norm)] {
+            for (name, values) in norm.iter().flat_map(|n| n.buffers()) {
+                let n = values.len();
+                map.insert(format!("{BUFFER_PREFIX}{prefix}{name}"), Tensor::from_vec(values, n, &Device::Cpu)?);
+            }
         }
         candle_core::safetensors::save(&map, path)
     }
@@ -130,6 +169,13 @@ impl Policy {
         self.critic.set_buffers(&|name| {
             map.get(&format!("{BUFFER_PREFIX}{CRITIC_PREFIX}{name}")).and_then(|t| t.to_vec1().ok())
         })?;
+        if let Some(norm) = &mut self.critic_obs_norm {
+            let key = |name: &str| format!("{BUFFER_PREFIX}{CRITIC_OBS_NORM_PREFIX}{name}");
+            norm.set_buffers(&|name| {
+                map.get(&key(name)).filter(|t| t.dtype() == DType::F64).and_then(|t| t.to_vec1().ok())
+            })
+            .map_err(|e| candle_core::Error::Msg(format!("{e} (privileged critic observation)")))?;
+        }
         let norm_key = |name: &str| format!("{BUFFER_PREFIX}{OBS_NORM_PREFIX}{name}");
         match &mut self.obs_norm {
             Some(norm) => norm

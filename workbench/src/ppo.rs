@@ -334,6 +334,8 @@ pub struct Rollout {
     pub values: Vec<f32>,
     pub advantages: Vec<f32>,
     pub returns: Vec<f32>,
+    /// The privileged critic observations, as the critic saw them (empty without).
+    pub critic_obs: Vec<f32>,
 }
 
 /// Generalised advantage estimation, SB3's `compute_returns_and_advantage`. Truncated
@@ -498,6 +500,9 @@ struct CheckpointState {
     adam_v: Vec<Vec<u32>>,
     env_states: Vec<tasks::TaskState>,
     env_obs: Vec<f32>,
+    /// The envs' privileged critic observations (absent in older checkpoints).
+    #[serde(default)]
+    env_critic_obs: Vec<f32>,
     /// Adam's current learning rate as f64 bits (it moves under `adaptive_kl`); absent in
     /// checkpoints written before the schedule existed, which ran at `ppo.learning_rate`.
     #[serde(default)]
@@ -524,7 +529,9 @@ impl Trainer {
         let mut env = VecEnv::new(task, cfg.n_envs, 0)?;
         let (obs_dim, act_dim) = (env.spec().obs_dim(), env.spec().act_dim());
         let mut rng = Rng::seed_from_u64(seed);
-        let policy = Policy::new(obs_dim, act_dim, &cfg, method.architecture, &method.params, &mut rng)?;
+        let critic_dim = Some(env.spec().critic_obs_dim).filter(|d| *d > 0);
+        let policy =
+            Policy::asymmetric(obs_dim, critic_dim, act_dim, &cfg, method.architecture, &method.params, &mut rng)?;
         let optimizer = Adam::new(policy.params.vars(), cfg.learning_rate, cfg.adam_eps)?;
         let env_seeds: Vec<u64> = (0..cfg.n_envs).map(|i| seeds::train_env_seed(seed, i)).collect();
         env.reset(&env_seeds);
@@ -571,7 +578,18 @@ impl Trainer {
             let net_obs = self.policy.normalize_obs(&self.env.obs).into_owned();
             let obs = self.policy.obs_tensor(&net_obs)?;
             let mean: Vec<f32> = self.policy.actor.forward(&obs, false)?.flatten_all()?.to_vec1()?;
-            let values: Vec<f32> = self.policy.value(&obs, false)?.to_vec1()?;
+            let values: Vec<f32> = match self.policy.critic_obs_dim {
+                None => self.policy.value(&obs, false)?.to_vec1()?,
+                Some(_) => {
+                    if let Some(norm) = &mut self.policy.critic_obs_norm {
+                        norm.update(&self.env.critic_obs);
+                    }
+                    let critic_obs = self.policy.normalize_critic_obs(&self.env.critic_obs).into_owned();
+                    let v = self.policy.value(&self.policy.critic_tensor(&critic_obs)?, false)?.to_vec1()?;
+                    ro.critic_obs.extend_from_slice(&critic_obs);
+                    v
+                }
+            };
             ro.obs.extend_from_slice(&net_obs);
             ro.means.extend_from_slice(&mean);
             for e in 0..n_envs {
@@ -595,8 +613,14 @@ impl Trainer {
             let final_obs = self.policy.normalize_obs(&step_out.final_obs);
             let next_env_obs = self.policy.normalize_obs(&self.env.obs);
             if !truncated.is_empty() {
-                let final_obs = self.policy.obs_tensor(&final_obs)?;
-                let final_values: Vec<f32> = self.policy.value(&final_obs, false)?.to_vec1()?;
+                let final_input = match self.policy.critic_obs_dim {
+                    None => self.policy.obs_tensor(&final_obs)?,
+                    Some(_) => {
+                        let critic_obs = self.policy.normalize_critic_obs(&step_out.final_critic_obs);
+                        self.policy.critic_tensor(&critic_obs)?
+                    }
+                };
+                let final_values: Vec<f32> = self.policy.value(&final_input, false)?.to_vec1()?;
                 for e in truncated {
                     rewards[e] += self.cfg.gamma * final_values[e] as f64;
                 }
@@ -619,8 +643,11 @@ impl Trainer {
             ro.values.extend_from_slice(&values);
         }
         // The last observation is counted into the statistics when the next rollout acts on it.
-        let last_obs = self.policy.obs_tensor(&self.policy.normalize_obs(&self.env.obs))?;
-        let last_values: Vec<f32> = self.policy.value(&last_obs, false)?.to_vec1()?;
+        let last_input = match self.policy.critic_obs_dim {
+            None => self.policy.obs_tensor(&self.policy.normalize_obs(&self.env.obs))?,
+            Some(_) => self.policy.critic_tensor(&self.policy.normalize_critic_obs(&self.env.critic_obs))?,
+        };
+        let last_values: Vec<f32> = self.policy.value(&last_input, false)?.to_vec1()?;
         let (adv, ret) =
             gae(&ro.rewards, &ro.values, &ro.dones, &last_values, n_envs, self.cfg.gamma, self.cfg.gae_lambda);
         ro.advantages = adv;
@@ -662,7 +689,13 @@ impl Trainer {
 
                 let mean = self.policy.actor.forward(&obs, true)?;
                 let log_prob = self.policy.log_prob(&mean, &actions)?;
-                let values = self.policy.value(&obs, true)?;
+                let values = match self.policy.critic_obs_dim {
+                    None => self.policy.value(&obs, true)?,
+                    Some(c) => {
+                        let critic_obs = Tensor::from_vec(gather(&ro.critic_obs, c), (b, c), &Device::Cpu)?;
+                        self.policy.value(&critic_obs, true)?
+                    }
+                };
 
                 // rsl_rl: the KL to the rollout-time policy sets this minibatch's learning rate.
                 if self.cfg.lr_schedule == LrSchedule::AdaptiveKl {
@@ -704,7 +737,12 @@ impl Trainer {
                         }
                         Regularizer::L2c2 => {
                             let critic = &self.policy;
-                            let value_fn = |x: &Tensor| critic.value(x, true);
+                            // A privileged critic does not see the policy's observation that
+                            // L2C2 perturbs, so its term is V(s) − V(s) = 0 there.
+                            let value_fn = |x: &Tensor| match critic.critic_obs_dim {
+                                None => critic.value(x, true),
+                                Some(_) => Ok(values.clone()),
+                            };
                             // The std is detached: with a state-independent std the Hellinger
                             // term would otherwise reward widening the policy, not smoothing it.
                             let log_std = self.policy.log_std.as_tensor().detach();
@@ -825,7 +863,7 @@ impl Trainer {
         self.policy.save(&dir.join(CHECKPOINT_POLICY))?;
         let (m, v) = self.optimizer.moments();
         let bits = |x: &[Vec<f32>]| x.iter().map(|v| v.iter().map(|f| f.to_bits()).collect()).collect();
-        let (env_states, env_obs) = self.env.save_state();
+        let tasks::VecEnvState { tasks: env_states, obs: env_obs, critic_obs: env_critic_obs } = self.env.save_state();
         let state = CheckpointState {
             timesteps: self.timesteps,
             iteration: self.iteration,
@@ -836,6 +874,7 @@ impl Trainer {
             adam_v: bits(v),
             env_states,
             env_obs,
+            env_critic_obs,
             learning_rate_bits: Some(self.optimizer.lr.to_bits()),
         };
         std::fs::write(dir.join(CHECKPOINT_STATE), serde_json::to_string(&state)?)?;
@@ -853,7 +892,11 @@ impl Trainer {
         self.optimizer
             .set_moments(floats(state.adam_m), floats(state.adam_v), state.adam_steps)
             .map_err(anyhow::Error::msg)?;
-        self.env.load_state(&state.env_states, &state.env_obs)?;
+        self.env.load_state(&tasks::VecEnvState {
+            tasks: state.env_states,
+            obs: state.env_obs,
+            critic_obs: state.env_critic_obs,
+        })?;
         self.optimizer.lr = state.learning_rate_bits.map_or(self.cfg.learning_rate, f64::from_bits);
         self.rng = state.rng;
         self.timesteps = state.timesteps;
@@ -1122,6 +1165,7 @@ mod tests {
             values: r(n),
             advantages: r(n),
             returns: r(n),
+            critic_obs: Vec::new(),
         };
         t.update(&ro).unwrap(); // warm-up
         let reps = 3;

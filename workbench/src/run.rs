@@ -284,8 +284,9 @@ pub fn load(dir: &Path) -> Result<LoadedRun> {
     let spec = tasks::make_with(&config.task)?.spec().clone();
     // The initial weights are overwritten by the checkpoint; the seed only fixes the shapes.
     let (method, _) = config.resolved_method()?;
-    let mut policy = Policy::new(
+    let mut policy = Policy::asymmetric(
         spec.obs_dim(),
+        Some(spec.critic_obs_dim).filter(|d| *d > 0),
         spec.act_dim(),
         &config.ppo,
         method.architecture,
