@@ -70,3 +70,17 @@ fn resumes_bitwise(velocity: &TaskParams) {
         assert!(straight.policy.critic_obs_norm.is_some());
     }
 }
+
+#[test]
+fn with_a_zero_learning_rate_the_update_sees_the_rollout_policy() {
+    // Nothing (lr 1e-12) moves the policy, so the update's log-probabilities are the rollout's: KL 0 and
+    // no clipped ratio. A mismatch here (normaliser, train-mode forward, stored means) would
+    // show as a KL that no learning rate explains.
+    let cfg =
+        PpoConfig { learning_rate: 1e-12, lr_schedule: workbench::ppo::LrSchedule::Constant, ent_coef: 0.0, ..small() };
+    let mut t = Trainer::new(&velocity_with(false), cfg, Method::vanilla(), 3).unwrap();
+    for _ in 0..2 {
+        let m = t.iterate().unwrap();
+        assert!(m.approx_kl.abs() < 1e-6 && m.clip_fraction == 0.0, "kl {} clip {}", m.approx_kl, m.clip_fraction);
+    }
+}
