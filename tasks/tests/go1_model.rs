@@ -5,6 +5,8 @@
 use std::sync::Arc;
 
 use mujoco_rs::prelude::*;
+use tasks::mujoco_env::Physics;
+use tasks::robot::{ActuationConfig, DomainRandomization, Robot};
 
 const LEGS: [&str; 4] = ["FR", "FL", "RR", "RL"];
 /// Home joint angles (abduction, thigh, calf) per leg, legged_gym signs (right legs −0.1).
@@ -21,7 +23,7 @@ fn id(m: &MjModel, kind: MjtObjBase, name: &str) -> usize {
 }
 
 /// The values of a named sensor.
-fn sensor<'a>(d: &'a MjData<Arc<MjModel>>, name: &str) -> &'a [f64] {
+fn sensor<'a>(d: &'a Physics, name: &str) -> &'a [f64] {
     let m = d.model();
     let s = id(m, MjtObjBase::mjOBJ_SENSOR, name);
     let adr = m.sensor_adr()[s] as usize;
@@ -143,39 +145,34 @@ fn go1_matches_its_fact_table() {
     }
 }
 
-/// legged_gym's explicit PD, every substep: τ = clamp(kp (q* − q) − kd q̇, ±τmax).
-fn pd_step(d: &mut MjData<Arc<MjModel>>, kp: f64, kd: f64) {
-    let q: Vec<f64> = d.qpos()[7..19].to_vec();
-    let qd: Vec<f64> = d.qvel()[6..18].to_vec();
-    for (i, c) in d.ctrl_mut().iter_mut().enumerate() {
-        let target = HOME[i / 3][i % 3];
-        *c = (kp * (target - q[i]) - kd * qd[i]).clamp(-TORQUE[i % 3], TORQUE[i % 3]);
-    }
-    d.step();
-}
-
 /// What [`hold`] saw over the 1.5 s after a 0.5 s settle.
 struct Hold {
     settled: f64,
     lo: f64,
     hi: f64,
     min_up: f64,
-    /// Substeps at which some foot read no contact.
+    /// Policy steps after which some foot read no contact.
     foot_off: usize,
-    /// Names of the trunk/thigh/calf contact sensors that read found at any substep.
+    /// Names of the trunk/thigh/calf contact sensors that read found after any step.
     touching: Vec<String>,
 }
 
-/// Reset to `home`, then hold it with explicit PD (kd 0.5) for 2 s at dt 0.005.
+/// Reset to `home`, then hold it for 2 s with the robot layer's PD (kd 0.5, dt 0.005, four
+/// substeps per 50 Hz step, zero actions = the home targets, DR off).
 fn hold(kp: f64) -> Hold {
     let m = model();
     assert_eq!(m.opt().timestep, 0.005);
-    let mut d = MjData::new(m.clone());
-    d.reset_keyframe(home_key(&m)).unwrap();
-    d.forward();
-    for _ in 0..100 {
-        pd_step(&mut d, kp, 0.5);
+    let actuation = ActuationConfig { kp, kd: 0.5, ..Default::default() };
+    let dr = DomainRandomization { enabled: false, ..Default::default() };
+    let mut robot = Robot::new("go1", m.clone(), actuation, dr, 1000).unwrap();
+    robot.sim.data.reset_keyframe(home_key(&m)).unwrap();
+    robot.sim.data.forward();
+    robot.restart();
+    let zero = [0.0f32; 12];
+    for _ in 0..25 {
+        robot.apply(&zero);
     }
+    let d = &robot.sim.data;
     let mut h = Hold {
         settled: d.qpos()[2],
         lo: f64::INFINITY,
@@ -188,8 +185,9 @@ fn hold(kp: f64) -> Hold {
     for leg in LEGS {
         others.extend([format!("{leg}_thigh_contact"), format!("{leg}_calf_contact")]);
     }
-    for _ in 0..300 {
-        pd_step(&mut d, kp, 0.5);
+    for _ in 0..75 {
+        robot.apply(&zero);
+        let d = &robot.sim.data;
         let z = d.qpos()[2];
         (h.lo, h.hi) = (h.lo.min(z), h.hi.max(z));
         h.min_up = h.min_up.min(sensor(&d, "upvector")[2]);
@@ -202,7 +200,7 @@ fn hold(kp: f64) -> Hold {
             }
         }
     }
-    assert_eq!(d.ffi().warning[MjtWarning::mjWARN_BADQACC as usize].number, 0, "kp {kp}: simulation unstable");
+    assert_eq!(robot.sim.instability_warnings(), 0, "kp {kp}: simulation unstable");
     println!(
         "go1 kp {kp}: settled trunk z {:.4}, range [{:.4}, {:.4}], min upvector z {:.4}, touching {:?}",
         h.settled, h.lo, h.hi, h.min_up, h.touching
@@ -218,7 +216,7 @@ fn go1_home_pose_holds_under_pd() {
     let at = format!("(settled trunk z {:.4}, range [{:.4}, {:.4}])", h.settled, h.lo, h.hi);
     assert!(h.hi - h.lo < 0.01, "trunk height not steady {at}");
     assert!(h.min_up > 0.95, "upvector z fell to {} {at}", h.min_up);
-    assert_eq!(h.foot_off, 0, "substeps with a foot off the floor {at}");
+    assert_eq!(h.foot_off, 0, "steps with a foot off the floor {at}");
     assert!(h.touching.is_empty(), "{:?} touched the floor {at}", h.touching);
 }
 
@@ -231,7 +229,7 @@ fn go1_home_pose_at_kp20_sags_onto_the_rear_knees() {
     let at = format!("(settled trunk z {:.4}, range [{:.4}, {:.4}])", h.settled, h.lo, h.hi);
     assert!(h.hi - h.lo < 0.01, "trunk height not steady {at}");
     assert!(h.min_up > 0.95, "upvector z fell to {} {at}", h.min_up);
-    assert_eq!(h.foot_off, 0, "substeps with a foot off the floor {at}");
+    assert_eq!(h.foot_off, 0, "steps with a foot off the floor {at}");
     let allowed = ["RR_thigh_contact", "RL_thigh_contact"];
     assert!(h.touching.iter().all(|s| allowed.contains(&s.as_str())), "{:?} touched the floor {at}", h.touching);
     assert!(h.settled > 0.18, "sagged below 0.18 {at}");
@@ -242,7 +240,7 @@ fn go1_home_pose_at_kp20_sags_onto_the_rear_knees() {
 #[test]
 fn go1_collapses_without_torque() {
     let m = model();
-    let mut d = MjData::new(m.clone());
+    let mut d: Physics = MjData::new(Box::new((*m).clone()));
     d.reset_keyframe(home_key(&m)).unwrap();
     d.qpos_mut()[2] = 0.35; // dropped from above the home height
     d.forward();
@@ -264,21 +262,4 @@ fn go1_collapses_without_torque() {
     println!("go1 unpowered: min trunk z {min_z:.4}, trunk contact {trunk_hit}, touched {touched:?}");
     assert!(trunk_hit || min_z < 0.15, "no collapse in 3 s: min trunk z {min_z}");
     assert!(!touched.is_empty(), "collapsed to z {min_z} with no trunk/thigh/calf contact");
-}
-
-/// mj_step cost with the PD loop (reported, not asserted beyond finiteness).
-#[test]
-fn go1_step_speed() {
-    let m = model();
-    let mut d = MjData::new(m.clone());
-    d.reset_keyframe(home_key(&m)).unwrap();
-    d.forward();
-    let n = 4000;
-    let t = std::time::Instant::now();
-    for _ in 0..n {
-        pd_step(&mut d, 35.0, 0.5);
-    }
-    let us = t.elapsed().as_secs_f64() * 1e6 / n as f64;
-    assert!(d.qpos().iter().all(|x| x.is_finite()));
-    println!("go1 mj_step + PD: {us:.1} us per substep over {n} substeps");
 }
