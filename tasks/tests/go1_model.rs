@@ -190,12 +190,12 @@ fn hold(kp: f64) -> Hold {
         let d = &robot.sim.data;
         let z = d.qpos()[2];
         (h.lo, h.hi) = (h.lo.min(z), h.hi.max(z));
-        h.min_up = h.min_up.min(sensor(&d, "upvector")[2]);
-        if LEGS.iter().any(|leg| sensor(&d, &format!("{leg}_foot_contact"))[0] == 0.0) {
+        h.min_up = h.min_up.min(sensor(d, "upvector")[2]);
+        if LEGS.iter().any(|leg| sensor(d, &format!("{leg}_foot_contact"))[0] == 0.0) {
             h.foot_off += 1;
         }
         for s in &others {
-            if sensor(&d, s)[0] > 0.0 && !h.touching.contains(s) {
+            if sensor(d, s)[0] > 0.0 && !h.touching.contains(s) {
                 h.touching.push(s.clone());
             }
         }
