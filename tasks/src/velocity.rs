@@ -376,6 +376,11 @@ impl Velocity {
         &self.robot
     }
 
+    /// Set the simulator state (qpos, qvel) and run `mj_forward`, for hand-built states.
+    pub fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) {
+        self.robot.sim.set_state(qpos, qvel);
+    }
+
     /// Base velocities and gravity from the IMU, clean.
     pub fn base_state(&self) -> BaseState {
         let d = &self.robot.sim.data;
@@ -432,8 +437,9 @@ impl Velocity {
         }
     }
 
-    /// The step's raw reward terms (before scales and dt), in [`TERMS`] order.
-    fn raw_terms(&mut self, action: &[f32], terminated: bool, truncated: bool) -> [f64; 12] {
+    /// The step's raw reward terms (before scales and dt), in [`TERMS`] order, for the current
+    /// state; advances the feet-air-time bookkeeping (public for tests and inspection).
+    pub fn raw_terms(&mut self, action: &[f32], terminated: bool, truncated: bool) -> [f64; 12] {
         let b = self.base_state();
         let dt = self.cfg.actuation.ctrl_dt;
         let sigma = self.cfg.tracking_sigma;

@@ -28,6 +28,50 @@ fn reward_terms_match_hand_values() {
 }
 
 #[test]
+fn the_task_terms_read_the_right_state() {
+    // A hand-built state: the trunk 0.2 m above its feet (nothing touches the floor), level and
+    // facing +x, moving with a known twist. qvel's linear part is the world velocity of the
+    // trunk origin, its angular part the body-frame rate; the IMU site sits at r from it.
+    let mut t = task("domain_randomization = false");
+    let mut obs = vec![0f32; velocity::OBS_DIM];
+    t.reset(Some(0), &mut obs);
+    t.set_command([0.5, 0.0, 0.2]);
+    let mut qpos = t.physics().unwrap().qpos().to_vec();
+    qpos[2] = 0.6;
+    qpos[3..7].copy_from_slice(&[1.0, 0.0, 0.0, 0.0]);
+    for j in 0..12 {
+        qpos[t.robot().qpos_adr[j]] = t.robot().default_pose[j];
+    }
+    let (v, w) = ([0.3, 0.1, 0.2], [0.5, -0.4, 0.7]);
+    let mut qvel = vec![0.0; 18];
+    qvel[..3].copy_from_slice(&v);
+    qvel[3..6].copy_from_slice(&w);
+    t.set_state(&qpos, &qvel);
+    let r = [-0.01592, -0.06659, -0.00617];
+    let v_imu = [v[0] + w[1] * r[2] - w[2] * r[1], v[1] + w[2] * r[0] - w[0] * r[2], v[2] + w[0] * r[1] - w[1] * r[0]];
+    let b = t.base_state();
+    for k in 0..3 {
+        assert!((b.lin_vel[k] - v_imu[k]).abs() < 1e-9, "velocimeter {:?} vs v + ω×r {v_imu:?}", b.lin_vel);
+        assert!((b.ang_vel[k] - w[k]).abs() < 1e-9, "gyro {:?}", b.ang_vel);
+    }
+    assert!((b.gravity[2] + 1.0).abs() < 1e-12 && b.gravity[0].abs() < 1e-12, "level: gravity {:?}", b.gravity);
+    let action = [0.1f32; 12];
+    let raw = t.raw_terms(&action, false, false);
+    let term = |name: &str| raw[TERMS.iter().position(|t| *t == name).unwrap()];
+    let e_lin = (0.5 - v_imu[0]).powi(2) + (0.0 - v_imu[1]).powi(2);
+    assert!((term("tracking_lin_vel") - (-e_lin / 0.25).exp()).abs() < 1e-12);
+    assert!((term("tracking_ang_vel") - (-(0.2f64 - 0.7).powi(2) / 0.25).exp()).abs() < 1e-12);
+    assert!((term("lin_vel_z") - v_imu[2].powi(2)).abs() < 1e-12);
+    assert!((term("ang_vel_xy") - (0.25 + 0.16)).abs() < 1e-12);
+    assert!(term("orientation").abs() < 1e-20, "level trunk");
+    // Last action is zero after reset: Σ 0.1² over 12 joints.
+    assert!((term("action_rate") - 0.12).abs() < 1e-6);
+    assert_eq!((term("collision"), term("termination"), term("dof_pos_limits")), (0.0, 0.0, 0.0));
+    // Torques are those of the last substep (none yet after a reset).
+    assert_eq!(term("torques"), 0.0);
+}
+
+#[test]
 fn feet_air_time_pays_on_first_contact_only_while_commanded() {
     let (mut air, mut last) = ([0.0; 4], [true; 4]);
     let dt = 0.02;
