@@ -15,6 +15,7 @@ pub mod robot;
 pub mod vec_env;
 pub mod velocity;
 
+pub use mujoco_rs;
 pub use params::TaskParams;
 pub use registry::{TaskInfo, make, make_with, registry};
 pub use vec_env::{VecEnv, VecEnvState, VecStep};

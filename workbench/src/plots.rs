@@ -708,9 +708,80 @@ where
     Ok(())
 }
 
+/// A legged robot's rollout at a glance: the trunk's path seen from above, and the height of
+/// each foot over the first `seconds` (a gait diagram: a lifted foot is a swing). `paths` are
+/// the geoms' world positions per step, the trunk first; `dt` the control period.
+pub fn draw_gait(out: &Path, paths: &[(String, Vec<[f64; 3]>)], dt: f64, seconds: f64) -> Result<()> {
+    use plotters::prelude::*;
+    let Some((_, trunk)) = paths.first() else { anyhow::bail!("no trunk path to draw") };
+    if !font_registered() {
+        anyhow::bail!("the gait figure is a PNG and needs {FONT_FILE} (Debian: fonts-dejavu-core)");
+    }
+    let family = FAMILY;
+    let root = BitMapBackend::new(out, SIZE).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (left, right) = root.split_horizontally(SIZE.0 * 2 / 5);
+    let (xs, ys): (Vec<f64>, Vec<f64>) = trunk.iter().map(|p| (p[0], p[1])).unzip();
+    let span = |v: &[f64]| v.iter().fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(*x), b.max(*x)));
+    let ((x0, x1), (y0, y1)) = (span(&xs), span(&ys));
+    let half = ((x1 - x0).max(y1 - y0) / 2.0 + 0.2).max(0.5);
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let mut top = ChartBuilder::on(&left)
+        .caption("trunk path, from above (m)", (family, 18))
+        .margin(12)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)?;
+    top.configure_mesh().label_style((family, 13)).draw()?;
+    top.draw_series(LineSeries::new(trunk.iter().map(|p| (p[0], p[1])), BLUE.stroke_width(2)))?;
+    top.draw_series(std::iter::once(Circle::new((trunk[0][0], trunk[0][1]), 5, GREEN.filled())))?;
+    let end = trunk[trunk.len() - 1];
+    top.draw_series(std::iter::once(Circle::new((end[0], end[1]), 5, RED.filled())))?;
+    let steps = ((seconds / dt) as usize).min(trunk.len());
+    let feet = &paths[1..];
+    let z_max = feet.iter().flat_map(|(_, p)| p[..steps].iter().map(|q| q[2])).fold(0.05, f64::max);
+    let mut gait = ChartBuilder::on(&right)
+        .caption(format!("foot heights, first {seconds} s (m)"), (family, 18))
+        .margin(12)
+        .x_label_area_size(30)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..steps as f64 * dt, 0.0..z_max * 1.1)?;
+    gait.configure_mesh().x_desc("time (s)").label_style((family, 13)).draw()?;
+    let colours = [RGBColor(31, 119, 180), RGBColor(255, 127, 14), RGBColor(44, 160, 44), RGBColor(214, 39, 40)];
+    for (i, (name, p)) in feet.iter().enumerate() {
+        let colour = colours[i % colours.len()];
+        gait.draw_series(LineSeries::new(
+            p[..steps].iter().enumerate().map(|(t, q)| (t as f64 * dt, q[2])),
+            colour.stroke_width(2),
+        ))?
+        .label(name.as_str())
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2)));
+    }
+    gait.configure_series_labels().label_font((family, 13)).border_style(BLACK).background_style(WHITE).draw()?;
+    root.present()?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gait_figure_is_drawn_from_a_trunk_and_its_feet() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("gait.png");
+        let walk = |phase: f64| -> Vec<[f64; 3]> {
+            (0..200).map(|t| [t as f64 * 0.01, 0.0, 0.02 + 0.05 * ((t as f64 * 0.3 + phase).sin().max(0.0))]).collect()
+        };
+        let paths: Vec<(String, Vec<[f64; 3]>)> = std::iter::once(("trunk".to_string(), walk(0.0)))
+            .chain(["FR", "FL", "RR", "RL"].iter().enumerate().map(|(i, l)| (format!("{l}_foot"), walk(i as f64))))
+            .collect();
+        match draw_gait(&out, &paths, 0.02, 3.0) {
+            Ok(()) => assert!(std::fs::metadata(&out).unwrap().len() > 10_000, "an empty figure"),
+            Err(e) => assert!(!font_registered() && e.to_string().contains("fonts-dejavu-core"), "{e}"),
+        }
+        assert!(draw_gait(&out, &[], 0.02, 3.0).unwrap_err().to_string().contains("trunk"));
+    }
 
     fn cell(root: &Path, method: &str, seed: u64, ret: f64, sm: f64, metrics: &str) -> CellResult {
         let dir = root.join("cells/toy").join(method).join(format!("s{seed}"));

@@ -115,7 +115,8 @@ impl DrawsCsv {
         }
         let file = self.file.as_mut().expect("opened above");
         for (env, values) in draws {
-            let cells: Vec<String> = values.iter().map(|(_, v)| v.to_string()).collect();
+            // A record for reading, not the state: the checkpoint keeps the draws bitwise.
+            let cells: Vec<String> = values.iter().map(|(_, v)| format!("{v:.6}")).collect();
             writeln!(file, "{iteration},{env},{}", cells.join(","))?;
         }
         file.flush()?;
