@@ -98,6 +98,9 @@ pub struct DomainRandomization {
     pub kd_scale: [f64; 2],
     /// Ground sliding friction (paper [0.1, 1.5]); the floor has `priority` so its value is used.
     pub friction: [f64; 2],
+    /// Half-width of a uniform offset of the root body's centre of mass, per axis, metres. The
+    /// paper randomises no COM, so 0 (off); Playground's Go1 uses 0.05.
+    pub com_offset: f64,
     /// Uniform observation noise half-widths `(2U − 1)·level`, as legged_gym and Playground
     /// draw it: projected gravity (paper orientation 0.06), base linear velocity (0.25), base
     /// angular velocity (0.3), joint angles (0.02), joint velocities (legged_gym 1.5 rad/s; the
@@ -121,6 +124,7 @@ impl Default for DomainRandomization {
             kp_scale: [0.9, 1.1],
             kd_scale: [0.85, 1.15],
             friction: [0.1, 1.5],
+            com_offset: 0.0,
             gravity_noise: 0.06,
             lin_vel_noise: 0.25,
             ang_vel_noise: 0.3,
@@ -156,6 +160,7 @@ impl DomainRandomization {
             }
         }
         for (name, v) in [
+            ("com_offset", self.com_offset),
             ("action_noise", self.action_noise),
             ("gravity_noise", self.gravity_noise),
             ("lin_vel_noise", self.lin_vel_noise),
@@ -183,6 +188,8 @@ impl DomainRandomization {
 #[derive(Debug, Clone, PartialEq)]
 pub struct DynamicsDraw {
     pub friction: f64,
+    /// Offset of the root body's centre of mass from the model's, in its frame.
+    pub com_offset: [f64; 3],
     /// One scale per body, world excluded.
     pub mass_scale: Vec<f64>,
     pub kp_scale: Vec<f64>,
@@ -191,11 +198,18 @@ pub struct DynamicsDraw {
 
 impl DynamicsDraw {
     fn nominal(n_bodies: usize, n_joints: usize, friction: f64) -> Self {
-        Self { friction, mass_scale: vec![1.0; n_bodies], kp_scale: vec![1.0; n_joints], kd_scale: vec![1.0; n_joints] }
+        Self {
+            friction,
+            com_offset: [0.0; 3],
+            mass_scale: vec![1.0; n_bodies],
+            kp_scale: vec![1.0; n_joints],
+            kd_scale: vec![1.0; n_joints],
+        }
     }
 
     fn flat(&self) -> Vec<f64> {
         let mut v = vec![self.friction];
+        v.extend(self.com_offset);
         v.extend(&self.mass_scale);
         v.extend(&self.kp_scale);
         v.extend(&self.kd_scale);
@@ -203,13 +217,14 @@ impl DynamicsDraw {
     }
 
     fn from_flat(v: &[f64], n_bodies: usize, n_joints: usize) -> Option<Self> {
-        if v.len() != 1 + n_bodies + 2 * n_joints {
+        if v.len() != 4 + n_bodies + 2 * n_joints {
             return None;
         }
-        let (b, j) = (1 + n_bodies, 1 + n_bodies + n_joints);
+        let (b, j) = (4 + n_bodies, 4 + n_bodies + n_joints);
         Some(Self {
             friction: v[0],
-            mass_scale: v[1..b].to_vec(),
+            com_offset: [v[1], v[2], v[3]],
+            mass_scale: v[4..b].to_vec(),
             kp_scale: v[b..j].to_vec(),
             kd_scale: v[j..].to_vec(),
         })
@@ -306,8 +321,10 @@ impl Robot {
         let nominal = self.base.geom_friction()[self.floor][0];
         self.draw = if self.dr.enabled {
             let rng = &mut self.sim.rng;
+            let c = self.dr.com_offset;
             DynamicsDraw {
                 friction: draw(rng, self.dr.friction),
+                com_offset: [(); 3].map(|_| draw(rng, [-c, c])),
                 mass_scale: (0..n_bodies).map(|_| draw(rng, self.dr.mass_scale)).collect(),
                 kp_scale: (0..nu).map(|_| draw(rng, self.dr.kp_scale)).collect(),
                 kd_scale: (0..nu).map(|_| draw(rng, self.dr.kd_scale)).collect(),
@@ -319,7 +336,7 @@ impl Robot {
     }
 
     /// Write `self.draw` into the model copy: masses and inertias scaled from the base model,
-    /// floor friction, then `mj_setConst` so the derived masses and constraint weights follow.
+    /// floor friction, the root body's COM offset, then `mj_setConst` so the derived masses and constraint weights follow.
     fn write_draw(&mut self) {
         let base = self.base.clone();
         // SAFETY: only values change (masses, inertias, one friction); every size and address
@@ -332,6 +349,9 @@ impl Robot {
             }
         }
         model.geom_friction_mut()[self.floor][0] = self.draw.friction;
+        for k in 0..3 {
+            model.body_ipos_mut()[1][k] = base.body_ipos()[1][k] + self.draw.com_offset[k];
+        }
         self.sim.data.set_const();
     }
 
@@ -401,7 +421,7 @@ impl Robot {
     /// after the robot's own.
     pub fn load_extra<'a>(&mut self, v: &'a [f64], task: &'static str) -> Result<&'a [f64], TaskError> {
         let (n_bodies, nu) = (self.draw.mass_scale.len(), self.n_joints());
-        let n_draw = 1 + n_bodies + 2 * nu;
+        let n_draw = 4 + n_bodies + 2 * nu;
         let n = n_draw + (self.pending.len() + 2) * nu;
         if v.len() < n {
             return Err(TaskError::State { task, reason: format!("{} extra values, the robot keeps {n}", v.len()) });
@@ -426,6 +446,11 @@ impl Robot {
         let model = self.sim.model();
         let name = |kind, id| model.id_to_name(kind, id).unwrap_or("?").to_string();
         let mut out = vec![("friction".to_string(), self.draw.friction)];
+        if self.dr.com_offset > 0.0 {
+            for (axis, c) in ["x", "y", "z"].iter().zip(self.draw.com_offset) {
+                out.push((format!("com_offset/{axis}"), c));
+            }
+        }
         for (b, s) in self.draw.mass_scale.iter().enumerate() {
             out.push((format!("mass_scale/{}", name(MjtObjBase::mjOBJ_BODY, b + 1)), *s));
         }

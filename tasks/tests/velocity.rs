@@ -262,3 +262,28 @@ fn standing_still_with_zero_actions_keeps_the_trunk_up() {
     let m = t.episode_metrics();
     assert_eq!(m.iter().find(|(n, _)| *n == "fall").unwrap().1, 0.0);
 }
+
+#[test]
+fn the_root_com_offset_is_drawn_into_the_model_when_asked_for() {
+    let mut obs = vec![0f32; velocity::OBS_DIM];
+    let base = task("domain_randomization = false");
+    let trunk =
+        base.physics().unwrap().model().name_to_id(mujoco_rs::prelude::MjtObjBase::mjOBJ_BODY, "trunk").unwrap();
+    let nominal = base.physics().unwrap().model().body_ipos()[trunk];
+    let mut t = task("domain_randomization = { com_offset = 0.05 }");
+    for seed in 0..20 {
+        t.reset(Some(seed), &mut obs);
+        let draw = t.randomization();
+        let ipos = t.physics().unwrap().model().body_ipos()[trunk];
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            let c = draw.iter().find(|(n, _)| *n == format!("com_offset/{axis}")).expect("drawn").1;
+            assert!(c.abs() <= 0.05, "{axis} offset {c}");
+            assert!((ipos[k] - nominal[k] - c).abs() < 1e-12, "the model's COM follows the draw");
+        }
+    }
+    // Off by default (the paper randomises no COM): no such draw and the model's COM.
+    let mut d = task("");
+    d.reset(Some(1), &mut obs);
+    assert!(!d.randomization().iter().any(|(n, _)| n.starts_with("com_offset")));
+    assert_eq!(d.physics().unwrap().model().body_ipos()[trunk], nominal);
+}
