@@ -296,14 +296,13 @@ fn real_main() -> Result<()> {
         }
         Command::Rollout { task, seed, actions, out } => rollout_cmd(&task, seed, &actions, &out)?,
         Command::Perf { task, iterations, n_envs, update_cost } => {
-            let cfg = perf::preset_for(&task, n_envs)?;
-            let task = tasks::TaskParams::named(&task);
+            let train = perf::preset_for(&task, n_envs)?;
             if update_cost {
                 let presets: Vec<&str> = methods::method::PRESETS.iter().map(|p| p.0).collect();
-                let costs = perf::update_costs(&task, cfg, &presets, iterations.max(1))?;
+                let costs = perf::update_costs(&train, &presets, iterations.max(1))?;
                 println!("{}", serde_json::to_string_pretty(&costs)?);
             } else {
-                let report = perf::run(&task, cfg, iterations.max(1))?;
+                let report = perf::run(&train, iterations.max(1))?;
                 println!("{}", serde_json::to_string_pretty(&report)?);
             }
         }

@@ -10,7 +10,7 @@
 //!   cores.
 
 use crate::config::TrainConfig;
-use crate::ppo::{PpoConfig, Trainer};
+use crate::ppo::Trainer;
 use anyhow::{Result, bail};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -40,17 +40,20 @@ pub struct PerfReport {
     pub iterations: usize,
 }
 
-/// The PPO configuration `train` would use for the task (its family's preset), with `n_envs`.
-pub fn preset_for(task: &str, n_envs: Option<usize>) -> Result<PpoConfig> {
+/// What `train` would run for Vanilla on the task: its family's PPO preset and method
+/// parameters (the robotics actor is ELU [512, 256, 128]), with `n_envs`.
+pub fn preset_for(task: &str, n_envs: Option<usize>) -> Result<TrainConfig> {
     let mut overrides = vec![format!("task={}", toml::Value::String(task.to_string()))];
     if let Some(n) = n_envs {
         overrides.push(format!("ppo.n_envs={n}"));
     }
-    Ok(TrainConfig::resolve(None, &overrides)?.ppo)
+    TrainConfig::resolve(None, &overrides)
 }
 
-pub fn run(task: &tasks::TaskParams, cfg: PpoConfig, iterations: usize) -> Result<PerfReport> {
-    let mut trainer = Trainer::new(task, cfg.clone(), methods::Method::vanilla(), 0)?;
+pub fn run(train: &TrainConfig, iterations: usize) -> Result<PerfReport> {
+    let (task, cfg) = (&train.task, train.ppo.clone());
+    let (method, _) = train.resolved_method()?;
+    let mut trainer = Trainer::new(task, cfg.clone(), method, 0)?;
     let spec = trainer.env.spec().clone();
     if spec.substeps == 0 {
         bail!("task '{}' is analytic (no MuJoCo physics to compare with); pick a MuJoCo task", task.name);
@@ -138,16 +141,13 @@ pub struct UpdateCost {
     pub relative: f64,
 }
 
-/// Time `repeats` updates of each preset on the same task, after one warm-up update each.
-pub fn update_costs(
-    task: &tasks::TaskParams,
-    cfg: PpoConfig,
-    presets: &[&str],
-    repeats: usize,
-) -> Result<Vec<UpdateCost>> {
+/// Time `repeats` updates of each preset on the same task (with the family's method
+/// parameters from `train`), after one warm-up update each.
+pub fn update_costs(train: &TrainConfig, presets: &[&str], repeats: usize) -> Result<Vec<UpdateCost>> {
+    let (task, cfg) = (&train.task, train.ppo.clone());
     let mut out: Vec<UpdateCost> = Vec::new();
     for name in presets {
-        let (method, _) = methods::Method::new(name, methods::MethodParams::default()).map_err(anyhow::Error::msg)?;
+        let (method, _) = methods::Method::new(name, train.params.clone()).map_err(anyhow::Error::msg)?;
         let mut trainer = Trainer::new(task, cfg.clone(), method, 0)?;
         let ro = trainer.collect_rollout()?;
         trainer.update(&ro)?;
