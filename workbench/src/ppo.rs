@@ -578,16 +578,15 @@ impl Trainer {
             let net_obs = self.policy.normalize_obs(&self.env.obs).into_owned();
             let obs = self.policy.obs_tensor(&net_obs)?;
             let mean: Vec<f32> = self.policy.actor.forward(&obs, false)?.flatten_all()?.to_vec1()?;
-            let values: Vec<f32> = match self.policy.critic_obs_dim {
-                None => self.policy.value(&obs, false)?.to_vec1()?,
+            let critic_input = match self.policy.critic_obs_dim {
+                None => obs,
                 Some(_) => {
                     if let Some(norm) = &mut self.policy.critic_obs_norm {
                         norm.update(&self.env.critic_obs);
                     }
                     let critic_obs = self.policy.normalize_critic_obs(&self.env.critic_obs).into_owned();
-                    let v = self.policy.value(&self.policy.critic_tensor(&critic_obs)?, false)?.to_vec1()?;
                     ro.critic_obs.extend_from_slice(&critic_obs);
-                    v
+                    self.policy.critic_tensor(&critic_obs)?
                 }
             };
             ro.obs.extend_from_slice(&net_obs);
@@ -604,7 +603,20 @@ impl Trainer {
                 ro.log_probs.push((-0.5 * sq - logp_const) as f32);
                 spec.action.clip(&mut clipped[e * act_dim..(e + 1) * act_dim]);
             }
-            self.env.step(&clipped, &mut step_out);
+            // V(s) is not needed to step: with a parallel env pool the critic runs on its own
+            // thread while the envs step (the values are the same either way).
+            let values: Vec<f32> = if self.env.threads() > 1 {
+                let (env, policy) = (&mut self.env, &self.policy);
+                std::thread::scope(|scope| {
+                    let critic = scope.spawn(|| policy.value(&critic_input, false)?.to_vec1::<f32>());
+                    env.step(&clipped, &mut step_out);
+                    critic.join().map_err(|_| anyhow::anyhow!("the critic's thread panicked"))
+                })??
+            } else {
+                let v = self.policy.value(&critic_input, false)?.to_vec1()?;
+                self.env.step(&clipped, &mut step_out);
+                v
+            };
             // Bootstrap time-limit truncations with V(final obs), as SB3 does.
             let truncated: Vec<usize> =
                 (0..n_envs).filter(|&e| step_out.truncated[e] && !step_out.terminated[e]).collect();
