@@ -12,6 +12,8 @@ pub struct VecEnv {
     pub obs: Vec<f32>,
     /// Current privileged critic observations, `[n_envs, critic_obs_dim]` (empty without).
     pub critic_obs: Vec<f32>,
+    /// Per-env step outputs besides the observation, reused every step.
+    slots: Vec<EnvSlot>,
     /// Our own pool: the global rayon pool is kept to one thread for candle (see .cargo/config.toml).
     pool: Option<rayon::ThreadPool>,
 }
@@ -50,19 +52,18 @@ impl VecEnv {
     pub fn from_tasks(envs: Vec<Box<dyn Task>>, threads: usize) -> Self {
         assert!(!envs.is_empty(), "a VecEnv needs at least one task");
         let spec = envs[0].spec().clone();
-        let threads = if threads == 0 { cores() } else { threads };
-        // Analytic tasks step in well under a microsecond: threads would only add overhead.
-        let parallel = envs.len() > 1 && threads > 1 && spec.substeps > 0;
-        let pool =
-            parallel.then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("env thread pool"));
         let obs = vec![0.0; envs.len() * spec.obs_dim()];
         let critic_obs = vec![0.0; envs.len() * spec.critic_obs_dim];
-        Self { envs, spec, obs, critic_obs, pool }
+        let slots = (0..envs.len()).map(|_| EnvSlot::new(spec.critic_obs_dim, spec.reward_terms.len())).collect();
+        let mut env = Self { envs, spec, obs, critic_obs, slots, pool: None };
+        env.set_threads(threads);
+        env
     }
 
     /// Step on `threads` workers from now on (0 = [`cores`]); results do not depend on it.
     pub fn set_threads(&mut self, threads: usize) {
         let threads = if threads == 0 { cores() } else { threads };
+        // Analytic tasks step in well under a microsecond: threads would only add overhead.
         let parallel = self.envs.len() > 1 && threads > 1 && self.spec.substeps > 0;
         self.pool =
             parallel.then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("env thread pool"));
@@ -130,7 +131,6 @@ impl VecEnv {
             env.critic_observation(&mut slot.critic);
             r
         };
-        let mut slots: Vec<EnvSlot> = (0..n).map(|_| EnvSlot::new(c, k)).collect();
         let results: Vec<crate::StepResult> = match &self.pool {
             Some(pool) => pool.install(|| {
                 self.envs
@@ -138,7 +138,7 @@ impl VecEnv {
                     .zip(self.obs.par_chunks_mut(d))
                     .zip(actions.par_chunks(a))
                     .zip(out.final_obs.par_chunks_mut(d))
-                    .zip(slots.par_iter_mut())
+                    .zip(self.slots.par_iter_mut())
                     .map(|((((env, obs), act), fin), slot)| step_one(env, obs, act, fin, slot))
                     .collect()
             }),
@@ -148,11 +148,11 @@ impl VecEnv {
                 .zip(self.obs.chunks_mut(d))
                 .zip(actions.chunks(a))
                 .zip(out.final_obs.chunks_mut(d))
-                .zip(slots.iter_mut())
+                .zip(self.slots.iter_mut())
                 .map(|((((env, obs), act), fin), slot)| step_one(env, obs, act, fin, slot))
                 .collect(),
         };
-        for (i, (r, slot)) in results.iter().zip(&slots).enumerate() {
+        for (i, (r, slot)) in results.iter().zip(&self.slots).enumerate() {
             out.rewards[i] = r.reward;
             out.terminated[i] = r.terminated;
             out.truncated[i] = r.truncated;
