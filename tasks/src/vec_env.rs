@@ -28,6 +28,10 @@ pub fn cores() -> usize {
     std::env::var(THREADS_ENV).ok().and_then(|v| v.parse::<usize>().ok()).filter(|n| *n > 0).unwrap_or(all)
 }
 
+/// One env's share of a step: the task, its observation, action and final-observation rows,
+/// and its slot.
+type StepArgs<'a> = ((((&'a mut Box<dyn Task>, &'a mut [f32]), &'a [f32]), &'a mut [f32]), &'a mut EnvSlot);
+
 /// Per-env results of one vectorised step.
 #[derive(Debug, Clone, Default)]
 pub struct VecStep {
@@ -111,48 +115,72 @@ impl VecEnv {
 
     /// Step every env with its row of `actions` (`[n_envs, act_dim]`), resetting finished ones.
     pub fn step(&mut self, actions: &[f32], out: &mut VecStep) {
+        let mut actions = actions.to_vec();
+        let fill_nothing = |_: usize, _: &mut [f32]| Ok::<(), std::convert::Infallible>(());
+        match self.act_and_step(1, &mut actions, fill_nothing, out) {
+            Ok(()) => {}
+            Err(never) => match never {},
+        }
+    }
+
+    /// Fill `actions` (`[n_envs, act_dim]`) block by block on the env workers, then step every
+    /// env with its row: `act(first_env, rows)` fills the rows of `block` consecutive envs. The
+    /// caller's policy thus runs on every core, as the physics does. Blocks are fixed by `block`,
+    /// not by the thread count, so a policy that batches over a block gives the same numbers on
+    /// any number of threads. The physics is spread env by env, not by block, as envs' step
+    /// costs differ (contacts, resets).
+    pub fn act_and_step<E: Send>(
+        &mut self,
+        block: usize,
+        actions: &mut [f32],
+        act: impl Fn(usize, &mut [f32]) -> Result<(), E> + Sync,
+        out: &mut VecStep,
+    ) -> Result<(), E> {
         let (n, d, a) = (self.envs.len(), self.spec.obs_dim(), self.spec.act_dim());
         let (c, k) = (self.spec.critic_obs_dim, self.spec.reward_terms.len());
         assert_eq!(actions.len(), n * a, "actions must be [n_envs, act_dim]");
+        assert!(block > 0, "blocks hold at least one env");
         out.rewards.resize(n, 0.0);
         out.terminated.resize(n, false);
         out.truncated.resize(n, false);
         out.final_obs.resize(n * d, 0.0);
         out.final_critic_obs.resize(n * c, 0.0);
         out.terms.resize(n * k, 0.0);
-        let step_one = |env: &mut Box<dyn Task>, obs: &mut [f32], act: &[f32], fin: &mut [f32], slot: &mut EnvSlot| {
-            let r = env.step(act, obs);
+        let step_one = |((((env, obs), act), fin), slot): StepArgs| {
+            slot.result = env.step(act, obs);
             slot.terms.copy_from_slice(env.last_reward_terms());
-            if r.done() {
+            if slot.result.done() {
                 fin.copy_from_slice(obs);
                 env.critic_observation(&mut slot.final_critic);
                 env.reset(None, obs);
             }
             env.critic_observation(&mut slot.critic);
-            r
         };
-        let results: Vec<crate::StepResult> = match &self.pool {
+        match &self.pool {
             Some(pool) => pool.install(|| {
+                actions.par_chunks_mut(block * a).enumerate().try_for_each(|(b, rows)| act(b * block, rows))?;
                 self.envs
                     .par_iter_mut()
                     .zip(self.obs.par_chunks_mut(d))
                     .zip(actions.par_chunks(a))
                     .zip(out.final_obs.par_chunks_mut(d))
                     .zip(self.slots.par_iter_mut())
-                    .map(|((((env, obs), act), fin), slot)| step_one(env, obs, act, fin, slot))
-                    .collect()
-            }),
-            None => self
-                .envs
-                .iter_mut()
-                .zip(self.obs.chunks_mut(d))
-                .zip(actions.chunks(a))
-                .zip(out.final_obs.chunks_mut(d))
-                .zip(self.slots.iter_mut())
-                .map(|((((env, obs), act), fin), slot)| step_one(env, obs, act, fin, slot))
-                .collect(),
-        };
-        for (i, (r, slot)) in results.iter().zip(&self.slots).enumerate() {
+                    .for_each(step_one);
+                Ok(())
+            })?,
+            None => {
+                actions.chunks_mut(block * a).enumerate().try_for_each(|(b, rows)| act(b * block, rows))?;
+                self.envs
+                    .iter_mut()
+                    .zip(self.obs.chunks_mut(d))
+                    .zip(actions.chunks(a))
+                    .zip(out.final_obs.chunks_mut(d))
+                    .zip(self.slots.iter_mut())
+                    .for_each(step_one);
+            }
+        }
+        for (i, slot) in self.slots.iter().enumerate() {
+            let r = slot.result;
             out.rewards[i] = r.reward;
             out.terminated[i] = r.terminated;
             out.truncated[i] = r.truncated;
@@ -164,6 +192,7 @@ impl VecEnv {
                 }
             }
         }
+        Ok(())
     }
 
     /// Every env's state and the current observations (a checkpoint).
@@ -214,6 +243,7 @@ pub struct VecEnvState {
 
 /// What one env's step writes besides its observation rows.
 struct EnvSlot {
+    result: crate::StepResult,
     terms: Vec<f64>,
     critic: Vec<f32>,
     final_critic: Vec<f32>,
@@ -221,6 +251,11 @@ struct EnvSlot {
 
 impl EnvSlot {
     fn new(critic_dim: usize, n_terms: usize) -> Self {
-        Self { terms: vec![0.0; n_terms], critic: vec![0.0; critic_dim], final_critic: vec![0.0; critic_dim] }
+        Self {
+            result: crate::StepResult { reward: 0.0, terminated: false, truncated: false },
+            terms: vec![0.0; n_terms],
+            critic: vec![0.0; critic_dim],
+            final_critic: vec![0.0; critic_dim],
+        }
     }
 }

@@ -135,7 +135,7 @@ enum Command {
         #[arg(long, default_value_t = 2)]
         iterations: usize,
         /// Parallel environments (default: the task family's PPO preset, e.g. 1 for
-        /// Gymnasium tasks, 64 for robots).
+        /// Gymnasium tasks, 128 for robots).
         #[arg(long)]
         n_envs: Option<usize>,
         /// Instead: time one PPO update of each of the paper's eight methods, relative to Vanilla.

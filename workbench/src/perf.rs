@@ -5,9 +5,9 @@
 //! preset, as `train` resolves it):
 //! - the PPO loop (rollout + update) in env steps per second;
 //! - the rollout alone on 1, 2, ... cores (policy inference and env stepping);
-//! - the raw physics: fresh copies of the envs, restored to the rollout's starting states,
-//!   replaying the same actions through `Task::simulate` (ctrl, PD and `mj_step` only) on all
-//!   cores.
+//! - the raw physics on 1, 2, ... cores: fresh copies of the envs, restored to the rollout's
+//!   starting states, replaying the same actions through `Task::simulate` (ctrl, PD and
+//!   `mj_step` only); its scaling is the machine's own, the ceiling for the rollout's.
 
 use crate::config::TrainConfig;
 use crate::ppo::Trainer;
@@ -31,8 +31,16 @@ pub struct PerfReport {
     pub rollout_scaling: Vec<(usize, f64)>,
     /// Rollout on the most cores over rollout on one.
     pub rollout_speedup: f64,
-    /// Bare simulation of the same envs and actions, in env steps per second.
+    /// Bare simulation of the same envs and actions on all `threads` cores, env steps per second.
     pub raw_physics_env_steps_per_s: f64,
+    /// The same on 1, 2, ... cores: how far the machine itself scales, the ceiling for
+    /// `rollout_speedup` (a VM's cores may share physical ones, and one core alone may clock
+    /// higher).
+    pub raw_scaling: Vec<(usize, f64)>,
+    /// Raw physics on the most cores over raw physics on one.
+    pub raw_speedup: f64,
+    /// Rounds behind each scaling figure (medians over rounds).
+    pub scaling_rounds: usize,
     /// train / raw.
     pub ratio: f64,
     /// rollout / raw.
@@ -76,19 +84,27 @@ pub fn run(train: &TrainConfig, iterations: usize) -> Result<PerfReport> {
         spec.action.clip(row);
     }
     let steps = actions.len() / spec.act_dim();
-    // Rollout scaling: the same rollouts again on 1..=cores threads.
-    let mut rollout_scaling = Vec::new();
-    for threads in 1..=cores {
-        trainer.env.set_threads(threads);
-        let t0 = Instant::now();
-        for _ in 0..iterations {
-            trainer.collect_rollout()?;
+    // Scaling on 1..=cores threads, the thread counts taking turns within each round so that a
+    // slow spell of a shared machine falls on all of them alike.
+    let (mut rollout_rounds, mut raw_rounds) = (Vec::new(), Vec::new());
+    for _ in 0..SCALING_ROUNDS {
+        let (mut rollout_round, mut raw_round) = (Vec::new(), Vec::new());
+        for threads in 1..=cores {
+            trainer.env.set_threads(threads);
+            let t0 = Instant::now();
+            for _ in 0..iterations {
+                trainer.collect_rollout()?;
+            }
+            rollout_round.push(steps as f64 / t0.elapsed().as_secs_f64());
+            raw_round.push(raw_physics_rate(task, &start_states.tasks, &actions, spec.act_dim(), threads)?);
         }
-        rollout_scaling.push((threads, steps as f64 / t0.elapsed().as_secs_f64()));
+        rollout_rounds.push(rollout_round);
+        raw_rounds.push(raw_round);
     }
-    let raw = raw_physics_rate(task, &start_states.tasks, &actions, spec.act_dim(), cores)?;
+    let (rollout_scaling, rollout_speedup) = medians(&rollout_rounds);
+    let (raw_scaling, raw_speedup) = medians(&raw_rounds);
+    let raw = raw_scaling.last().map_or(0.0, |l| l.1);
     let (train, rollout) = (steps as f64 / train_time, steps as f64 / rollout_time);
-    let speedup = rollout_scaling.last().map_or(1.0, |l| l.1) / rollout_scaling[0].1;
     Ok(PerfReport {
         task: task.name.clone(),
         n_envs: cfg.n_envs,
@@ -97,12 +113,33 @@ pub fn run(train: &TrainConfig, iterations: usize) -> Result<PerfReport> {
         train_env_steps_per_s: train,
         rollout_env_steps_per_s: rollout,
         rollout_scaling,
-        rollout_speedup: speedup,
+        rollout_speedup,
         raw_physics_env_steps_per_s: raw,
+        raw_scaling,
+        raw_speedup,
+        scaling_rounds: SCALING_ROUNDS,
         ratio: train / raw,
         rollout_ratio: rollout / raw,
         iterations,
     })
+}
+
+/// Rounds of each scaling measurement.
+const SCALING_ROUNDS: usize = 5;
+
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    let n = xs.len();
+    if n % 2 == 1 { xs[n / 2] } else { (xs[n / 2 - 1] + xs[n / 2]) / 2.0 }
+}
+
+/// Per thread count (1, 2, ...) the median rate over `rounds` (each round one rate per count),
+/// and the median over rounds of the most threads' rate over one thread's.
+fn medians(rounds: &[Vec<f64>]) -> (Vec<(usize, f64)>, f64) {
+    let counts = rounds[0].len();
+    let rates = (0..counts).map(|t| (t + 1, median(rounds.iter().map(|r| r[t]).collect()))).collect();
+    let speedup = median(rounds.iter().map(|r| r[counts - 1] / r[0]).collect());
+    (rates, speedup)
 }
 
 /// Fresh envs restored to `states`, replaying `actions` (time-major `[step, env, act]`) with

@@ -11,6 +11,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::sync::Mutex;
 use tasks::{VecEnv, VecStep};
 
 /// PPO hyperparameters. Defaults are Stable-Baselines3 2.x `PPO` / `ActorCriticPolicy`
@@ -131,6 +132,13 @@ pub enum AdvantageNorm {
 }
 
 /// rsl_rl's adaptive-KL bounds and factor (rsl_rl/algorithms/ppo.py).
+/// Envs per block in a rollout: each block runs the actor and critic on its rows and then
+/// steps, on one env worker, so the networks' forward spreads over the cores with the physics.
+/// A constant, not the thread count, so that the numbers do not depend on the cores. Below 32
+/// rows candle's per-op cost shows: one core stepped the velocity rollout 1.2x slower at 16 and
+/// 2x slower at 4 (`perf`, 64 and 128 envs).
+pub const ROLLOUT_BLOCK: usize = 32;
+
 pub const ADAPTIVE_LR_MIN: f64 = 1e-5;
 pub const ADAPTIVE_LR_MAX: f64 = 1e-2;
 pub const ADAPTIVE_LR_FACTOR: f64 = 1.5;
@@ -188,13 +196,14 @@ pub fn value_loss(
 
 impl PpoConfig {
     /// rsl_rl's PPO with legged_gym's `LeggedRobotCfgPPO` (and rsl_rl's `ActorCritic` init):
-    /// the defaults of the robotics families. legged_gym runs 4096 envs on a GPU; 64 here is
-    /// what 2 CPU cores step at a useful rate — raise `n_envs` where there are more.
+    /// the defaults of the robotics families. legged_gym runs 4096 envs on a GPU; 128 here is
+    /// what our Go1 velocity runs walked with on 2 CPU cores (results/velocity), and enough
+    /// for a rollout to keep two cores busy (`perf`) — raise `n_envs` where there are more.
     pub fn robotics() -> Self {
         Self {
-            n_envs: 64,
+            n_envs: 128,
             n_steps: 24,
-            batch_size: 64 * 24 / 4,
+            batch_size: 128 * 24 / 4,
             num_minibatches: Some(4),
             n_epochs: 5,
             gamma: 0.99,
@@ -576,47 +585,63 @@ impl Trainer {
                 norm.update(&self.env.obs);
             }
             let net_obs = self.policy.normalize_obs(&self.env.obs).into_owned();
-            let obs = self.policy.obs_tensor(&net_obs)?;
-            let mean: Vec<f32> = self.policy.actor.forward(&obs, false)?.flatten_all()?.to_vec1()?;
-            let critic_input = match self.policy.critic_obs_dim {
-                None => obs,
+            let critic_obs = match self.policy.critic_obs_dim {
+                None => None,
                 Some(_) => {
                     if let Some(norm) = &mut self.policy.critic_obs_norm {
                         norm.update(&self.env.critic_obs);
                     }
                     let critic_obs = self.policy.normalize_critic_obs(&self.env.critic_obs).into_owned();
                     ro.critic_obs.extend_from_slice(&critic_obs);
-                    self.policy.critic_tensor(&critic_obs)?
+                    Some(critic_obs)
                 }
             };
+            // One noise stream for the whole step, env after env, drawn before the workers start.
+            let noise: Vec<f32> = (0..n_envs * act_dim).map(|_| StandardNormal.sample(&mut self.rng)).collect();
+            // Each block of envs runs the actor and the critic on its own rows, then steps, on
+            // the env workers: the networks' forward spreads over the cores with the physics.
+            let blocks = n_envs.div_ceil(ROLLOUT_BLOCK);
+            let outputs: Vec<Mutex<(Vec<f32>, Vec<f32>)>> = (0..blocks).map(|_| Mutex::default()).collect();
+            let policy = &self.policy;
+            let act = |first: usize, rows: &mut [f32]| -> Result<()> {
+                let count = rows.len() / act_dim;
+                let obs = policy.obs_tensor(&net_obs[first * obs_dim..(first + count) * obs_dim])?;
+                let mean: Vec<f32> = policy.actor.forward(&obs, false)?.flatten_all()?.to_vec1()?;
+                let critic_input = match &critic_obs {
+                    None => obs,
+                    Some(all) => {
+                        let c = all.len() / n_envs;
+                        policy.critic_tensor(&all[first * c..(first + count) * c])?
+                    }
+                };
+                let values: Vec<f32> = policy.value(&critic_input, false)?.to_vec1()?;
+                for (r, row) in rows.chunks_mut(act_dim).enumerate() {
+                    for (j, a) in row.iter_mut().enumerate() {
+                        *a = mean[r * act_dim + j] + std[j] * noise[(first + r) * act_dim + j];
+                    }
+                    spec.action.clip(row);
+                }
+                *outputs[first / ROLLOUT_BLOCK].lock().expect("a rollout worker panicked") = (mean, values);
+                Ok(())
+            };
+            self.env.act_and_step(ROLLOUT_BLOCK, &mut clipped, act, &mut step_out)?;
+            let mut values = Vec::with_capacity(n_envs);
+            for out in outputs {
+                let (mean, v) = out.into_inner().expect("a rollout worker panicked");
+                ro.means.extend_from_slice(&mean);
+                values.extend_from_slice(&v);
+            }
             ro.obs.extend_from_slice(&net_obs);
-            ro.means.extend_from_slice(&mean);
+            let means = &ro.means[ro.means.len() - n_envs * act_dim..];
             for e in 0..n_envs {
                 let mut sq = 0f64;
                 for j in 0..act_dim {
-                    let z: f32 = StandardNormal.sample(&mut self.rng);
+                    let z = noise[e * act_dim + j];
                     sq += (z as f64).powi(2);
-                    let a = mean[e * act_dim + j] + std[j] * z;
-                    ro.actions.push(a);
-                    clipped[e * act_dim + j] = a;
+                    ro.actions.push(means[e * act_dim + j] + std[j] * z);
                 }
                 ro.log_probs.push((-0.5 * sq - logp_const) as f32);
-                spec.action.clip(&mut clipped[e * act_dim..(e + 1) * act_dim]);
             }
-            // V(s) is not needed to step: with a parallel env pool the critic runs on its own
-            // thread while the envs step (the values are the same either way).
-            let values: Vec<f32> = if self.env.threads() > 1 {
-                let (env, policy) = (&mut self.env, &self.policy);
-                std::thread::scope(|scope| {
-                    let critic = scope.spawn(|| policy.value(&critic_input, false)?.to_vec1::<f32>());
-                    env.step(&clipped, &mut step_out);
-                    critic.join().map_err(|_| anyhow::anyhow!("the critic's thread panicked"))
-                })??
-            } else {
-                let v = self.policy.value(&critic_input, false)?.to_vec1()?;
-                self.env.step(&clipped, &mut step_out);
-                v
-            };
             // Bootstrap time-limit truncations with V(final obs), as SB3 does.
             let truncated: Vec<usize> =
                 (0..n_envs).filter(|&e| step_out.truncated[e] && !step_out.terminated[e]).collect();
