@@ -6,9 +6,11 @@
 //! function; [`registry`] maps names to constructors; [`VecEnv`] steps N copies on all cores.
 
 pub mod ant;
+pub mod handstand;
 pub mod mujoco_env;
 pub mod params;
 pub mod pendulum;
+pub mod quadruped;
 pub mod reacher;
 pub mod registry;
 pub mod robot;

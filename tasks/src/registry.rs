@@ -64,6 +64,14 @@ pub fn registry() -> &'static [TaskInfo] {
             family: "velocity",
             make: |p| Ok(Box::new(Velocity::from_params(p)?)),
         },
+        TaskInfo {
+            name: "handstand",
+            summary: "Go1-class quadruped stands on its hind legs, with domain randomisation (MuJoCo)",
+            reference: "MuJoCo Playground Go1Footstand, contact cost on the lifted feet, plus the paper's regularisers",
+            paper_steps: 150_000_000,
+            family: "handstand",
+            make: |p| Ok(Box::new(crate::handstand::Handstand::from_params(p)?)),
+        },
     ]
 }
 

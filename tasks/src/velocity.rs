@@ -7,10 +7,11 @@
 //! joint angles − default, joint velocities ·0.05, last action; noise is added in raw units
 //! before the scaling (legged_gym scales its noise by the same factors, so this is the same).
 
-use crate::mujoco_env::{Physics, object_id, sensor_adr, shared_model};
-use crate::robot::{ActuationConfig, DomainRandomization, Robot, bool_or_table, uniform_noise};
+use crate::mujoco_env::Physics;
+pub use crate::quadruped::{BaseState, LEGS, dof_pos_limits, weigh};
+use crate::quadruped::{Quadruped, write_obs};
+use crate::robot::{ActuationConfig, DomainRandomization, Robot, bool_or_table};
 use crate::{BoxSpace, StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
-use mujoco_rs::prelude::*;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -19,7 +20,6 @@ pub const OBS_DIM: usize = 48;
 pub const ACT_DIM: usize = 12;
 /// Clean observation, foot contacts (4), trunk height, floor friction, trunk mass scale.
 pub const CRITIC_OBS_DIM: usize = OBS_DIM + 7;
-pub const LEGS: [&str; 4] = ["FR", "FL", "RR", "RL"];
 
 /// The reward terms, in the order of [`RewardScales::table`] and of `reward/<term>` in logs.
 pub const TERMS: &[&str] = &[
@@ -177,57 +177,6 @@ impl Default for VelocityConfig {
     }
 }
 
-/// Named places in the model, looked up once.
-struct Ids {
-    imu: usize,
-    gyro: usize,
-    linvel: usize,
-    feet: [usize; 4],
-    foot_sites: [usize; 4],
-    trunk_contact: usize,
-    /// Thigh and calf contact sensors of every leg.
-    limb_contacts: [usize; 8],
-    trunk: usize,
-}
-
-impl Ids {
-    fn find(m: &MjModel) -> Result<Self, TaskError> {
-        let s = |n: &str| sensor_adr(m, NAME, n);
-        let leg = |suffix: &str| -> Result<[usize; 4], TaskError> {
-            let v: Vec<usize> = LEGS.iter().map(|l| s(&format!("{l}_{suffix}"))).collect::<Result<_, _>>()?;
-            Ok(v.try_into().expect("four legs"))
-        };
-        let sites: Vec<usize> = LEGS
-            .iter()
-            .map(|l| object_id(m, NAME, MjtObjBase::mjOBJ_SITE, &format!("{l}_foot_site")))
-            .collect::<Result<_, _>>()?;
-        let (thigh, calf) = (leg("thigh_contact")?, leg("calf_contact")?);
-        let mut limb = [0; 8];
-        limb[..4].copy_from_slice(&thigh);
-        limb[4..].copy_from_slice(&calf);
-        Ok(Self {
-            imu: object_id(m, NAME, MjtObjBase::mjOBJ_SITE, "imu")?,
-            gyro: s("gyro")?,
-            linvel: s("local_linvel")?,
-            feet: leg("foot_contact")?,
-            foot_sites: sites.try_into().expect("four legs"),
-            trunk_contact: s("trunk_contact")?,
-            limb_contacts: limb,
-            trunk: object_id(m, NAME, MjtObjBase::mjOBJ_BODY, "trunk")?,
-        })
-    }
-}
-
-/// What the robot's sensors say after a step, clean.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct BaseState {
-    /// Base-frame linear and angular velocity.
-    pub lin_vel: [f64; 3],
-    pub ang_vel: [f64; 3],
-    /// Gravity direction in the base frame (legged_gym `projected_gravity`).
-    pub gravity: [f64; 3],
-}
-
 /// Per-episode task state beyond the robot's: part of the saved state.
 #[derive(Debug, Clone, PartialEq)]
 struct Episode {
@@ -295,12 +244,9 @@ impl Episode {
 
 pub struct Velocity {
     cfg: VelocityConfig,
-    robot: Robot,
+    go1: Quadruped,
     spec: TaskSpec,
-    ids: Ids,
     ep: Episode,
-    /// Joint soft limits (lower, upper), in actuator order.
-    soft_limits: Vec<[f64; 2]>,
     terms: [f64; 12],
 }
 
@@ -323,23 +269,13 @@ impl Velocity {
         if cfg.commands.resample_s <= 0.0 {
             return Err(TaskError::Config { task: NAME, reason: "task.commands.resample_s must be positive".into() });
         }
-        let robot = Robot::new(
+        let go1 = Quadruped::new(
             NAME,
-            shared_model(NAME, "go1")?,
             cfg.actuation.clone(),
             cfg.domain_randomization.clone(),
             steps,
+            cfg.soft_dof_pos_limit,
         )?;
-        let ids = Ids::find(robot.sim.model())?;
-        let model = robot.sim.model();
-        let trn = model.actuator_trnid();
-        let soft_limits = (0..ACT_DIM)
-            .map(|j| {
-                let [lo, hi] = model.jnt_range()[trn[j][0] as usize];
-                let (mid, half) = ((lo + hi) / 2.0, (hi - lo) / 2.0 * cfg.soft_dof_pos_limit);
-                [mid - half, mid + half]
-            })
-            .collect();
         let spec = TaskSpec {
             name: NAME,
             observation: BoxSpace::symmetric(OBS_DIM, f32::INFINITY),
@@ -347,11 +283,11 @@ impl Velocity {
             action: BoxSpace::symmetric(ACT_DIM, 100.0),
             control_dt: cfg.actuation.ctrl_dt,
             max_episode_steps: steps,
-            substeps: robot.sim.frame_skip,
+            substeps: go1.robot.sim.frame_skip,
             reward_terms: TERMS,
             critic_obs_dim: if cfg.privileged_critic { CRITIC_OBS_DIM } else { 0 },
         };
-        Ok(Self { cfg, robot, spec, ids, ep: Episode::new(), soft_limits, terms: [0.0; 12] })
+        Ok(Self { cfg, go1, spec, ep: Episode::new(), terms: [0.0; 12] })
     }
 
     pub fn from_params(p: &TaskParams) -> Result<Self, TaskError> {
@@ -373,39 +309,23 @@ impl Velocity {
     }
 
     pub fn robot(&self) -> &Robot {
-        &self.robot
+        &self.go1.robot
     }
 
     /// Set the simulator state (qpos, qvel) and run `mj_forward`, for hand-built states.
     pub fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) {
-        self.robot.sim.set_state(qpos, qvel);
+        self.go1.robot.sim.set_state(qpos, qvel);
     }
 
     /// Base velocities and gravity from the IMU, clean.
     pub fn base_state(&self) -> BaseState {
-        let d = &self.robot.sim.data;
-        let s = d.sensordata();
-        let r = d.site_xmat()[self.ids.imu];
-        BaseState {
-            lin_vel: [s[self.ids.linvel], s[self.ids.linvel + 1], s[self.ids.linvel + 2]],
-            ang_vel: [s[self.ids.gyro], s[self.ids.gyro + 1], s[self.ids.gyro + 2]],
-            // R^T·(0, 0, −1): minus the bottom row of the site's rotation.
-            gravity: [-r[6], -r[7], -r[8]],
-        }
-    }
-
-    fn contact(&self, adr: usize) -> bool {
-        self.robot.sim.data.sensordata()[adr] > 0.0
-    }
-
-    fn foot_contacts(&self) -> [bool; 4] {
-        self.ids.feet.map(|a| self.contact(a))
+        self.go1.base_state()
     }
 
     /// Draw a command from the configured ranges (zeroing small planar ones).
     fn sample_command(&mut self) {
         let c = &self.cfg.commands;
-        let rng = &mut self.robot.sim.rng;
+        let rng = &mut self.go1.robot.sim.rng;
         let mut u = |[lo, hi]: [f64; 2]| if lo == hi { lo } else { rng.random_range(lo..hi) };
         let mut cmd = [u(c.lin_vel_x), u(c.lin_vel_y), u(c.ang_vel_yaw)];
         if cmd[0].hypot(cmd[1]) <= c.zero_below {
@@ -416,25 +336,9 @@ impl Velocity {
     }
 
     fn observe(&mut self, obs: &mut [f32]) {
-        let b = self.base_state();
-        let q: Vec<f64> = (0..ACT_DIM).map(|j| self.robot.joint_pos(j) - self.robot.default_pose[j]).collect();
-        let qd: Vec<f64> = (0..ACT_DIM).map(|j| self.robot.joint_vel(j)).collect();
-        let dr = &self.cfg.domain_randomization;
-        let rng = &mut self.robot.sim.rng;
-        let mut noisy = |x: f64, level: f64| x + uniform_noise(rng, dr.level(level));
-        let mut o = Vec::with_capacity(OBS_DIM);
-        o.extend(b.lin_vel.map(|v| 2.0 * noisy(v, dr.lin_vel_noise)));
-        o.extend(b.ang_vel.map(|v| 0.25 * noisy(v, dr.ang_vel_noise)));
-        o.extend(b.gravity.map(|g| noisy(g, dr.gravity_noise)));
         let c = self.ep.command;
-        o.extend([2.0 * c[0], 2.0 * c[1], 0.25 * c[2]]);
-        o.extend(q.iter().map(|x| noisy(*x, dr.joint_pos_noise)));
-        o.extend(qd.iter().map(|x| 0.05 * noisy(*x, dr.joint_vel_noise)));
-        o.extend(self.ep.last_action);
-        for (dst, v) in obs.iter_mut().zip(o) {
-            // legged_gym `clip_observations 100`.
-            *dst = v.clamp(-100.0, 100.0) as f32;
-        }
+        let o = self.go1.noisy_proprioception(&[2.0 * c[0], 2.0 * c[1], 0.25 * c[2]], &self.ep.last_action);
+        write_obs(o, obs);
     }
 
     /// The step's raw reward terms (before scales and dt), in [`TERMS`] order, for the current
@@ -444,9 +348,8 @@ impl Velocity {
         let dt = self.cfg.actuation.ctrl_dt;
         let sigma = self.cfg.tracking_sigma;
         let cmd = self.ep.command;
-        let contacts = self.foot_contacts();
-        let dof_vel: Vec<f64> = (0..ACT_DIM).map(|j| self.robot.joint_vel(j)).collect();
-        let dof_pos: Vec<f64> = (0..ACT_DIM).map(|j| self.robot.joint_pos(j)).collect();
+        let contacts = self.go1.foot_contacts();
+        let (dof_pos, dof_vel) = (self.go1.joint_pos(), self.go1.joint_vel());
         let air = feet_air_time(
             &mut self.ep.feet_air_time,
             &mut self.ep.last_contacts,
@@ -455,19 +358,19 @@ impl Velocity {
             self.cfg.feet_air_time_target,
             cmd[0].hypot(cmd[1]) > 0.1,
         );
-        let collisions = self.ids.limb_contacts.iter().filter(|a| self.contact(**a)).count() as f64;
+        let collisions = self.go1.ids.limb_contacts.iter().filter(|a| self.go1.contact(**a)).count() as f64;
         [
             tracking_lin_vel(cmd, b.lin_vel, sigma),
             tracking_ang_vel(cmd, b.ang_vel, sigma),
             b.lin_vel[2].powi(2),
             b.ang_vel[0].powi(2) + b.ang_vel[1].powi(2),
             b.gravity[0].powi(2) + b.gravity[1].powi(2),
-            self.robot.torques.iter().map(|t| t * t).sum(),
+            self.go1.robot.torques.iter().map(|t| t * t).sum(),
             dof_acc(&self.ep.last_dof_vel, &dof_vel, dt),
             air,
             collisions,
             action_rate(&self.ep.last_action, action),
-            dof_pos_limits(&dof_pos, &self.soft_limits),
+            dof_pos_limits(&dof_pos, &self.go1.soft_limits),
             (terminated && !truncated) as u8 as f64,
         ]
     }
@@ -506,11 +409,6 @@ pub fn action_rate(last: &[f64], action: &[f32]) -> f64 {
     last.iter().zip(action).map(|(a, b)| (a - *b as f64).powi(2)).sum()
 }
 
-/// How far joints are beyond their soft limits, summed.
-pub fn dof_pos_limits(q: &[f64], soft: &[[f64; 2]]) -> f64 {
-    q.iter().zip(soft).map(|(q, [lo, hi])| (lo - q).max(0.0) + (q - hi).max(0.0)).sum()
-}
-
 /// legged_gym's `_reward_feet_air_time`: on a foot's first contact (contact filtered with the
 /// last step's, as its contact detection flickers), pay `t_air − target`; only while a planar
 /// command is given. Updates the air times and the last contacts.
@@ -538,40 +436,23 @@ pub fn feet_air_time(
     if moving { reward } else { 0.0 }
 }
 
-/// The weighted terms (`scale · raw · dt`) and their total, with legged_gym's positive clip
-/// applied before the termination term.
-pub fn weigh(raw: &[f64; 12], scales: &[f64; 12], dt: f64, only_positive: bool) -> ([f64; 12], f64) {
-    let mut w = [0.0; 12];
-    for i in 0..12 {
-        w[i] = raw[i] * scales[i] * dt;
-    }
-    let termination = TERMS.len() - 1;
-    let sum: f64 = w[..termination].iter().sum();
-    let total = if only_positive { sum.max(0.0) } else { sum };
-    (w, total + w[termination])
-}
-
 impl Task for Velocity {
     fn spec(&self) -> &TaskSpec {
         &self.spec
     }
 
     fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) {
-        reseed(&mut self.robot.sim.rng, seed);
-        self.robot.randomize();
-        let model = self.robot.sim.model();
-        let home = model.name_to_id(MjtObjBase::mjOBJ_KEY, "home").expect("checked in Robot::new");
-        let nq = model.ffi().nq as usize;
-        let mut qpos = model.key_qpos()[home * nq..(home + 1) * nq].to_vec();
-        let trn = model.actuator_trnid();
-        let ranges: Vec<[f64; 2]> = (0..ACT_DIM).map(|j| model.jnt_range()[trn[j][0] as usize]).collect();
-        let nv = self.robot.sim.data.qvel().len();
-        let rng = &mut self.robot.sim.rng;
+        reseed(&mut self.go1.robot.sim.rng, seed);
+        self.go1.robot.randomize();
+        let (mut qpos, ranges) = self.go1.home();
+        let nv = self.go1.robot.sim.data.qvel().len();
+        let robot = &mut self.go1.robot;
+        let rng = &mut robot.sim.rng;
         let [lo, hi] = self.cfg.reset_joint_scale;
         for j in 0..ACT_DIM {
             let s = if lo == hi { lo } else { rng.random_range(lo..hi) };
             let [rlo, rhi] = ranges[j];
-            qpos[self.robot.qpos_adr[j]] = (self.robot.default_pose[j] * s).clamp(rlo, rhi);
+            qpos[robot.qpos_adr[j]] = (robot.default_pose[j] * s).clamp(rlo, rhi);
         }
         let yaw: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
         qpos[3..7].copy_from_slice(&[(yaw / 2.0).cos(), 0.0, 0.0, (yaw / 2.0).sin()]);
@@ -580,27 +461,19 @@ impl Task for Velocity {
         for x in &mut qvel[..6] {
             *x = if v > 0.0 { rng.random_range(-v..v) } else { 0.0 };
         }
-        // Lift the trunk so the lowest foot starts 1 cm above the floor, whatever the joint draw.
-        self.robot.sim.set_state(&qpos, &qvel);
-        let foot_r = 0.023;
-        let lowest =
-            self.ids.foot_sites.iter().map(|&s| self.robot.sim.data.site_xpos()[s][2]).fold(f64::INFINITY, f64::min);
-        qpos[2] += 0.01 + foot_r - lowest;
-        self.robot.sim.set_state(&qpos, &qvel);
-        self.robot.restart();
-        self.robot.sim.limit.restart();
+        self.go1.place(qpos, &qvel, 0.01);
         self.ep = Episode::new();
-        self.ep.last_dof_vel = std::array::from_fn(|j| self.robot.joint_vel(j));
+        self.ep.last_dof_vel = self.go1.joint_vel();
         self.sample_command();
         self.terms = [0.0; 12];
         self.observe(obs);
     }
 
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> StepResult {
-        self.robot.apply(action);
-        let truncated = self.robot.sim.limit.tick();
+        self.go1.robot.apply(action);
+        let truncated = self.go1.robot.sim.limit.tick();
         let up_z = -self.base_state().gravity[2];
-        let terminated = self.contact(self.ids.trunk_contact) || up_z < 0.0;
+        let terminated = self.go1.contact(self.go1.ids.trunk_contact) || up_z < 0.0;
         let raw = self.raw_terms(action, terminated, truncated);
         let (weighted, reward) =
             weigh(&raw, &self.cfg.reward_scales.table(), self.cfg.actuation.ctrl_dt, self.cfg.only_positive_rewards);
@@ -611,9 +484,9 @@ impl Task for Velocity {
         for (l, a) in self.ep.last_action.iter_mut().zip(action) {
             *l = *a as f64;
         }
-        self.ep.last_dof_vel = std::array::from_fn(|j| self.robot.joint_vel(j));
+        self.ep.last_dof_vel = self.go1.joint_vel();
         let resample = (self.cfg.commands.resample_s / self.cfg.actuation.ctrl_dt).round() as usize;
-        if self.robot.sim.limit.elapsed.is_multiple_of(resample.max(1)) && !truncated {
+        if self.go1.robot.sim.limit.elapsed.is_multiple_of(resample.max(1)) && !truncated {
             self.sample_command();
         }
         self.observe(obs);
@@ -635,16 +508,16 @@ impl Task for Velocity {
         o.extend(b.ang_vel.map(|v| 0.25 * v));
         o.extend(b.gravity);
         o.extend([2.0 * c[0], 2.0 * c[1], 0.25 * c[2]]);
-        o.extend((0..ACT_DIM).map(|j| self.robot.joint_pos(j) - self.robot.default_pose[j]));
-        o.extend((0..ACT_DIM).map(|j| 0.05 * self.robot.joint_vel(j)));
+        let robot = &self.go1.robot;
+        o.extend(self.go1.joint_pos().iter().zip(&robot.default_pose).map(|(q, d)| q - d));
+        o.extend(self.go1.joint_vel().map(|v| 0.05 * v));
         o.extend(self.ep.last_action);
-        o.extend(self.foot_contacts().map(|c| c as u8 as f64));
-        o.push(self.robot.sim.data.xpos()[self.ids.trunk][2]);
-        o.push(self.robot.draw.friction);
-        o.push(self.robot.draw.mass_scale[self.ids.trunk - 1]);
-        for (dst, v) in out.iter_mut().zip(o) {
-            *dst = v.clamp(-100.0, 100.0) as f32;
-        }
+        o.extend(self.go1.foot_contacts().map(|c| c as u8 as f64));
+        let trunk = self.go1.ids.trunk;
+        o.push(robot.sim.data.xpos()[trunk][2]);
+        o.push(robot.draw.friction);
+        o.push(robot.draw.mass_scale[trunk - 1]);
+        write_obs(o, out);
     }
 
     fn episode_metrics(&self) -> Vec<(&'static str, f64)> {
@@ -659,37 +532,37 @@ impl Task for Velocity {
     }
 
     fn randomization(&self) -> Vec<(String, f64)> {
-        if self.cfg.domain_randomization.enabled { self.robot.draw_named() } else { Vec::new() }
+        if self.cfg.domain_randomization.enabled { self.go1.robot.draw_named() } else { Vec::new() }
     }
 
     fn save_state(&self) -> TaskState {
-        let mut s = self.robot.sim.save_state();
-        s.extra = self.robot.save_extra();
+        let mut s = self.go1.robot.sim.save_state();
+        s.extra = self.go1.robot.save_extra();
         s.extra.extend(self.ep.flat());
         s.extra.extend(self.terms);
         s
     }
 
     fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
-        let rest = self.robot.load_extra(&s.extra, NAME)?;
+        let rest = self.go1.robot.load_extra(&s.extra, NAME)?;
         let bad = || TaskError::State { task: NAME, reason: format!("{} extra values do not fit", s.extra.len()) };
         if rest.len() != Episode::LEN + 12 {
             return Err(bad());
         }
         self.ep = Episode::from_flat(&rest[..Episode::LEN]).ok_or_else(bad)?;
         self.terms.copy_from_slice(&rest[Episode::LEN..]);
-        self.robot.sim.load_state(s, NAME)
+        self.go1.robot.sim.load_state(s, NAME)
     }
 
     fn simulate(&mut self, action: &[f32]) {
-        self.robot.apply(action);
+        self.go1.robot.apply(action);
     }
 
     fn physics(&self) -> Option<&Physics> {
-        Some(&self.robot.sim.data)
+        Some(&self.go1.robot.sim.data)
     }
 
     fn instability_warnings(&self) -> u64 {
-        self.robot.sim.instability_warnings()
+        self.go1.robot.sim.instability_warnings()
     }
 }

@@ -1,0 +1,458 @@
+//! Handstand on the **hind** legs on our Go1-class model (models/go1.xml, every limb's capsules
+//! colliding, with contact sensors): the seed paper's "stand on hind legs, track a target
+//! orientation vector, with joint-change and lin/ang velocity regularisation". No code of the
+//! paper's is public; the terms follow MuJoCo Playground's `Go1Footstand` (`handstand.py`, the
+//! hind-leg variant), with its caveat fixed: the contact cost is on the *lifted* (front) feet.
+//! tasks.md §2.4.
+//!
+//! Weights (`[task.reward_scales]`), each × ctrl_dt, the per-step sum clipped at zero:
+//! - orientation 1.0 `(0.5·x_body·v_target + 0.5)²` and height 1.0 `exp(−(z* − min(z_imu, z*)))`,
+//!   dof_pos_limits −0.5 and the front legs' pose −0.1 `Σ(q − q_home)²`: Playground's;
+//! - lifted_feet_contact −0.1 per front foot on the floor: Playground's scale, on the right feet;
+//! - the paper's regularisers, whose weights it does not publish: joint_change −1.0
+//!   `Σ(q_t − q_{t−1})²`, lin_vel −0.1 `‖v_xy‖²`, ang_vel −0.05 `‖ω‖²` (tasks.md's starting
+//!   point). At a 0.05 rad step of every joint the joint-change cost is 0.03 per second against
+//!   up to 2 for standing, so it shapes the motion without forbidding the rise.
+//!
+//! Control as the other Go1 tasks: absolute targets `q_home + s·a` through the shared robot layer
+//! (not Playground's relative `ctrl + 0.3·a`, whose action is a target *velocity* and so would
+//! give Sm another meaning), with s = 0.5 as the rise needs the rear hips ~1.6 rad from home.
+//! Episodes start on all fours, or with probability `upright_start` already on the hind legs
+//! (a curriculum for a 2-core budget: balancing is learnt from those, rising from the others).
+//! Evaluate with `--set task.upright_start=0` to measure the rise as well.
+
+use crate::mujoco_env::Physics;
+use crate::quadruped::{JOINTS, Quadruped, dof_pos_limits, weigh, write_obs};
+use crate::robot::{ActuationConfig, DomainRandomization, bool_or_table};
+use crate::{BoxSpace, StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+pub const NAME: &str = "handstand";
+/// Proprioception (33 + last action 12) with the target vector (3) after the gravity.
+pub const OBS_DIM: usize = 48;
+pub const ACT_DIM: usize = JOINTS;
+
+/// The reward terms, in the order of [`RewardScales::table`] and of `reward/<term>` in logs.
+pub const TERMS: &[&str] = &[
+    "orientation",
+    "height",
+    "lifted_feet_contact",
+    "dof_pos_limits",
+    "pose",
+    "joint_change",
+    "lin_vel",
+    "ang_vel",
+    "termination",
+];
+const N_TERMS: usize = 9;
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardScales {
+    pub orientation: f64,
+    pub height: f64,
+    pub lifted_feet_contact: f64,
+    pub dof_pos_limits: f64,
+    pub pose: f64,
+    pub joint_change: f64,
+    pub lin_vel: f64,
+    pub ang_vel: f64,
+    pub termination: f64,
+}
+
+impl Default for RewardScales {
+    fn default() -> Self {
+        Self {
+            orientation: 1.0,
+            height: 1.0,
+            lifted_feet_contact: -0.1,
+            dof_pos_limits: -0.5,
+            pose: -0.1,
+            joint_change: -1.0,
+            lin_vel: -0.1,
+            ang_vel: -0.05,
+            termination: 0.0,
+        }
+    }
+}
+
+impl RewardScales {
+    pub fn table(&self) -> [f64; N_TERMS] {
+        [
+            self.orientation,
+            self.height,
+            self.lifted_feet_contact,
+            self.dof_pos_limits,
+            self.pose,
+            self.joint_change,
+            self.lin_vel,
+            self.ang_vel,
+            self.termination,
+        ]
+    }
+}
+
+/// What counts as standing, for the task metrics.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SuccessConfig {
+    /// Torso (IMU) height at or above, m.
+    pub height: f64,
+    /// Body axis within this many degrees of vertical.
+    pub max_tilt_deg: f64,
+    /// Held this long without a break, s.
+    pub hold_s: f64,
+}
+
+impl Default for SuccessConfig {
+    fn default() -> Self {
+        Self { height: 0.45, max_tilt_deg: 30.0, hold_s: 2.0 }
+    }
+}
+
+/// The `[task]` options of `handstand`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct HandstandConfig {
+    /// Episode length in seconds (Playground 500 steps at 50 Hz).
+    pub episode_s: f64,
+    pub actuation: ActuationConfig,
+    #[serde(deserialize_with = "bool_or_table")]
+    pub domain_randomization: DomainRandomization,
+    pub reward_scales: RewardScales,
+    /// IMU height the height term pays up to (Playground Footstand 0.53).
+    pub target_height: f64,
+    /// The target body-axis direction is drawn per episode within this cone about vertical
+    /// (0 = always vertical).
+    pub target_cone_deg: f64,
+    pub soft_dof_pos_limit: f64,
+    /// Probability an episode starts already on the hind legs.
+    pub upright_start: f64,
+    /// Uniform joint-angle noise at reset, rad.
+    pub reset_joint_noise: f64,
+    pub success: SuccessConfig,
+}
+
+impl Default for HandstandConfig {
+    fn default() -> Self {
+        Self {
+            episode_s: 10.0,
+            actuation: ActuationConfig { action_scale: 0.5, ..ActuationConfig::default() },
+            domain_randomization: DomainRandomization::default(),
+            reward_scales: RewardScales::default(),
+            target_height: 0.53,
+            target_cone_deg: 0.0,
+            soft_dof_pos_limit: 0.9,
+            upright_start: 0.5,
+            reset_joint_noise: 0.1,
+            success: SuccessConfig::default(),
+        }
+    }
+}
+
+/// The rear hips' turn from home that points the hind legs along the body's −x: with the trunk
+/// pitched nose-up by 90°, straight down.
+pub const UPRIGHT_HIP_TURN: f64 = std::f64::consts::FRAC_PI_2;
+
+/// Per-episode task state: part of the saved state.
+#[derive(Debug, Clone, PartialEq)]
+struct Episode {
+    target: [f64; 3],
+    last_action: [f64; JOINTS],
+    last_q: [f64; JOINTS],
+    /// Consecutive standing steps now, the longest run, the best height, and whether it fell.
+    hold: usize,
+    best_hold: usize,
+    max_height: f64,
+    fell: bool,
+}
+
+impl Episode {
+    const LEN: usize = 3 + 2 * JOINTS + 4;
+
+    fn new() -> Self {
+        Self {
+            target: [0.0, 0.0, 1.0],
+            last_action: [0.0; JOINTS],
+            last_q: [0.0; JOINTS],
+            hold: 0,
+            best_hold: 0,
+            max_height: 0.0,
+            fell: false,
+        }
+    }
+
+    fn flat(&self) -> Vec<f64> {
+        let mut v = self.target.to_vec();
+        v.extend(self.last_action);
+        v.extend(self.last_q);
+        v.extend([self.hold as f64, self.best_hold as f64, self.max_height, self.fell as u8 as f64]);
+        v
+    }
+
+    fn from_flat(v: &[f64]) -> Option<Self> {
+        if v.len() != Self::LEN {
+            return None;
+        }
+        let tail = &v[3 + 2 * JOINTS..];
+        Some(Self {
+            target: v[..3].try_into().ok()?,
+            last_action: v[3..3 + JOINTS].try_into().ok()?,
+            last_q: v[3 + JOINTS..3 + 2 * JOINTS].try_into().ok()?,
+            hold: tail[0] as usize,
+            best_hold: tail[1] as usize,
+            max_height: tail[2],
+            fell: tail[3] != 0.0,
+        })
+    }
+}
+
+pub struct Handstand {
+    cfg: HandstandConfig,
+    go1: Quadruped,
+    spec: TaskSpec,
+    ep: Episode,
+    terms: [f64; N_TERMS],
+}
+
+/// `(0.5·axis·target + 0.5)²`: 1 when the body axis is on target, 0 when opposite.
+pub fn orientation(axis: [f64; 3], target: [f64; 3]) -> f64 {
+    let dot: f64 = axis.iter().zip(target).map(|(a, t)| a * t).sum();
+    (0.5 * dot + 0.5).powi(2)
+}
+
+/// `exp(−(z* − min(z, z*)))`: 1 at or above the target height.
+pub fn height(z: f64, target: f64) -> f64 {
+    (-(target - z.min(target))).exp()
+}
+
+/// `Σ(q − q_ref)²`.
+pub fn squared_distance(q: &[f64], reference: &[f64]) -> f64 {
+    q.iter().zip(reference).map(|(a, b)| (a - b).powi(2)).sum()
+}
+
+impl Handstand {
+    pub fn new(cfg: HandstandConfig) -> Result<Self, TaskError> {
+        let config = |reason: String| TaskError::Config { task: NAME, reason };
+        let steps = (cfg.episode_s / cfg.actuation.ctrl_dt).round() as usize;
+        if steps == 0 {
+            return Err(config("task.episode_s must be at least one ctrl_dt".into()));
+        }
+        if !(0.0..=1.0).contains(&cfg.upright_start) {
+            return Err(config(format!("task.upright_start = {} must be a probability in [0, 1]", cfg.upright_start)));
+        }
+        if !(0.0..90.0).contains(&cfg.target_cone_deg) {
+            return Err(config(format!("task.target_cone_deg = {} must be in [0, 90)", cfg.target_cone_deg)));
+        }
+        let go1 = Quadruped::new(
+            NAME,
+            cfg.actuation.clone(),
+            cfg.domain_randomization.clone(),
+            steps,
+            cfg.soft_dof_pos_limit,
+        )?;
+        let spec = TaskSpec {
+            name: NAME,
+            observation: BoxSpace::symmetric(OBS_DIM, f32::INFINITY),
+            action: BoxSpace::symmetric(ACT_DIM, 100.0),
+            control_dt: cfg.actuation.ctrl_dt,
+            max_episode_steps: steps,
+            substeps: go1.robot.sim.frame_skip,
+            reward_terms: TERMS,
+            critic_obs_dim: 0,
+        };
+        Ok(Self { cfg, go1, spec, ep: Episode::new(), terms: [0.0; N_TERMS] })
+    }
+
+    pub fn from_params(p: &TaskParams) -> Result<Self, TaskError> {
+        Self::new(p.parse(NAME)?)
+    }
+
+    pub fn quadruped(&self) -> &Quadruped {
+        &self.go1
+    }
+
+    /// The qpos of the hind-leg stance: trunk pitched nose-up by 90° (yaw `yaw`), the rear hips
+    /// turned by [`UPRIGHT_HIP_TURN`], the front legs at home; height still to be placed.
+    pub fn upright_qpos(&self, yaw: f64) -> Vec<f64> {
+        let (mut qpos, _) = self.go1.home();
+        let r = &self.go1.robot;
+        for leg in [2, 3] {
+            qpos[r.qpos_adr[3 * leg + 1]] += UPRIGHT_HIP_TURN;
+        }
+        // q_yaw · q_pitch(−90°): body x to world +z.
+        let (cy, sy) = ((yaw / 2.0).cos(), (yaw / 2.0).sin());
+        let (cp, sp) = ((-std::f64::consts::FRAC_PI_4).cos(), (-std::f64::consts::FRAC_PI_4).sin());
+        qpos[3..7].copy_from_slice(&[cy * cp, -sy * sp, cy * sp, sy * cp]);
+        qpos
+    }
+
+    /// Set qpos, qvel and run `mj_forward` (tests and inspection).
+    pub fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) {
+        self.go1.robot.sim.set_state(qpos, qvel);
+    }
+
+    /// Put the robot at `qpos` with its lowest foot 1 cm above the floor, at rest.
+    pub fn place(&mut self, qpos: Vec<f64>) {
+        let nv = self.go1.robot.sim.data.qvel().len();
+        self.go1.place(qpos, &vec![0.0; nv], 0.01);
+    }
+
+    /// Whether the robot stands: IMU height and body-axis tilt within [`SuccessConfig`].
+    pub fn standing(&self) -> bool {
+        let s = &self.cfg.success;
+        self.go1.imu_height() >= s.height && self.go1.trunk_axis(0)[2] >= s.max_tilt_deg.to_radians().cos()
+    }
+
+    fn sample_target(&mut self) {
+        let cone = self.cfg.target_cone_deg.to_radians();
+        self.ep.target = if cone == 0.0 {
+            [0.0, 0.0, 1.0]
+        } else {
+            let rng = &mut self.go1.robot.sim.rng;
+            // Uniform on the spherical cap.
+            let z: f64 = rng.random_range(cone.cos()..1.0);
+            let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            let r = (1.0 - z * z).sqrt();
+            [r * phi.cos(), r * phi.sin(), z]
+        };
+    }
+
+    fn observe(&mut self, obs: &mut [f32]) {
+        let o = self.go1.noisy_proprioception(&self.ep.target, &self.ep.last_action);
+        write_obs(o, obs);
+    }
+
+    /// The step's raw terms (before scales and dt), in [`TERMS`] order, for the current state.
+    pub fn raw_terms(&self, terminated: bool, truncated: bool) -> [f64; N_TERMS] {
+        let b = self.go1.base_state();
+        let q = self.go1.joint_pos();
+        let feet = self.go1.foot_contacts();
+        let home = &self.go1.robot.default_pose;
+        [
+            orientation(self.go1.trunk_axis(0), self.ep.target),
+            height(self.go1.imu_height(), self.cfg.target_height),
+            (feet[0] as u8 + feet[1] as u8) as f64,
+            dof_pos_limits(&q, &self.go1.soft_limits),
+            squared_distance(&q[..6], &home[..6]),
+            squared_distance(&q, &self.ep.last_q),
+            b.lin_vel[0].powi(2) + b.lin_vel[1].powi(2),
+            b.ang_vel.iter().map(|w| w * w).sum(),
+            (terminated && !truncated) as u8 as f64,
+        ]
+    }
+
+    /// A fall: the trunk on the floor, or the robot on its back (body z below −0.25,
+    /// Playground's rule). Thigh and calf contacts are not falls: on all fours with exploring
+    /// actions the calves graze the floor every few steps, and ending those episodes left
+    /// 9-step episodes to learn from.
+    fn fallen(&self) -> bool {
+        self.go1.contact(self.go1.ids.trunk_contact) || self.go1.trunk_axis(2)[2] < -0.25
+    }
+}
+
+impl Task for Handstand {
+    fn spec(&self) -> &TaskSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) {
+        reseed(&mut self.go1.robot.sim.rng, seed);
+        self.go1.robot.randomize();
+        let rng = &mut self.go1.robot.sim.rng;
+        let upright = rng.random_bool(self.cfg.upright_start);
+        let yaw: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+        let mut qpos = if upright {
+            self.upright_qpos(yaw)
+        } else {
+            let (mut q, _) = self.go1.home();
+            q[3..7].copy_from_slice(&[(yaw / 2.0).cos(), 0.0, 0.0, (yaw / 2.0).sin()]);
+            q
+        };
+        let (_, ranges) = self.go1.home();
+        let noise = self.cfg.reset_joint_noise;
+        let robot = &mut self.go1.robot;
+        for (j, [lo, hi]) in ranges.iter().enumerate() {
+            let a = robot.qpos_adr[j];
+            let dq = if noise > 0.0 { robot.sim.rng.random_range(-noise..noise) } else { 0.0 };
+            qpos[a] = (qpos[a] + dq).clamp(*lo, *hi);
+        }
+        self.place(qpos);
+        self.ep = Episode::new();
+        self.ep.last_q = self.go1.joint_pos();
+        self.sample_target();
+        self.terms = [0.0; N_TERMS];
+        self.observe(obs);
+    }
+
+    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> StepResult {
+        self.go1.robot.apply(action);
+        let truncated = self.go1.robot.sim.limit.tick();
+        let terminated = self.fallen();
+        let raw = self.raw_terms(terminated, truncated);
+        let (weighted, reward) = weigh(&raw, &self.cfg.reward_scales.table(), self.cfg.actuation.ctrl_dt, true);
+        self.terms = weighted;
+        self.ep.hold = if self.standing() { self.ep.hold + 1 } else { 0 };
+        self.ep.best_hold = self.ep.best_hold.max(self.ep.hold);
+        self.ep.max_height = self.ep.max_height.max(self.go1.imu_height());
+        self.ep.fell |= terminated;
+        for (l, a) in self.ep.last_action.iter_mut().zip(action) {
+            *l = *a as f64;
+        }
+        self.ep.last_q = self.go1.joint_pos();
+        self.observe(obs);
+        StepResult { reward, terminated, truncated }
+    }
+
+    fn last_reward_terms(&self) -> &[f64] {
+        &self.terms
+    }
+
+    fn episode_metrics(&self) -> Vec<(&'static str, f64)> {
+        let hold_s = self.ep.best_hold as f64 * self.cfg.actuation.ctrl_dt;
+        // A float tolerance so that exactly `hold_s` of steps counts.
+        let success = hold_s + 1e-9 >= self.cfg.success.hold_s;
+        vec![
+            ("success", success as u8 as f64),
+            ("longest_stand_s", hold_s),
+            ("max_height", self.ep.max_height),
+            ("fall", self.ep.fell as u8 as f64),
+        ]
+    }
+
+    fn randomization(&self) -> Vec<(String, f64)> {
+        if self.cfg.domain_randomization.enabled { self.go1.robot.draw_named() } else { Vec::new() }
+    }
+
+    fn save_state(&self) -> TaskState {
+        let mut s = self.go1.robot.sim.save_state();
+        s.extra = self.go1.robot.save_extra();
+        s.extra.extend(self.ep.flat());
+        s.extra.extend(self.terms);
+        s
+    }
+
+    fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
+        let rest = self.go1.robot.load_extra(&s.extra, NAME)?;
+        let bad = || TaskError::State { task: NAME, reason: format!("{} extra values do not fit", s.extra.len()) };
+        if rest.len() != Episode::LEN + N_TERMS {
+            return Err(bad());
+        }
+        self.ep = Episode::from_flat(&rest[..Episode::LEN]).ok_or_else(bad)?;
+        self.terms.copy_from_slice(&rest[Episode::LEN..]);
+        self.go1.robot.sim.load_state(s, NAME)
+    }
+
+    fn simulate(&mut self, action: &[f32]) {
+        self.go1.robot.apply(action);
+    }
+
+    fn physics(&self) -> Option<&Physics> {
+        Some(&self.go1.robot.sim.data)
+    }
+
+    fn instability_warnings(&self) -> u64 {
+        self.go1.robot.sim.instability_warnings()
+    }
+}
