@@ -113,6 +113,12 @@ pub struct DomainRandomization {
     /// Probability of flipping each observed foot-contact flag per step (paper 0.2; only tasks
     /// that observe contacts use it).
     pub contact_flip: f64,
+    /// One push per episode: a horizontal kick of the base velocity by `U(lo, hi)` m/s in a
+    /// uniform direction (Playground's velocity-kick perturbation). [0, 0] = none, the
+    /// default: the paper trains without pushes; `deploy` uses them.
+    pub push_velocity: [f64; 2],
+    /// When the push comes, `U(lo, hi)` seconds into the episode.
+    pub push_at_s: [f64; 2],
 }
 
 impl Default for DomainRandomization {
@@ -131,6 +137,8 @@ impl Default for DomainRandomization {
             joint_pos_noise: 0.02,
             joint_vel_noise: 1.5,
             contact_flip: 0.2,
+            push_velocity: [0.0, 0.0],
+            push_at_s: [2.0, 4.0],
         }
     }
 }
@@ -154,6 +162,8 @@ impl DomainRandomization {
             ("kp_scale", self.kp_scale),
             ("kd_scale", self.kd_scale),
             ("friction", self.friction),
+            ("push_velocity", self.push_velocity),
+            ("push_at_s", self.push_at_s),
         ] {
             if !(lo <= hi && lo >= 0.0 && hi.is_finite()) {
                 return bad(format!("task.domain_randomization.{name} = [{lo}, {hi}] must satisfy 0 <= lo <= hi"));
@@ -194,9 +204,15 @@ pub struct DynamicsDraw {
     pub mass_scale: Vec<f64>,
     pub kp_scale: Vec<f64>,
     pub kd_scale: Vec<f64>,
+    /// The push: the policy step it comes at and its world (x, y) velocity change (zero = none).
+    pub push_step: usize,
+    pub push: [f64; 2],
 }
 
 impl DynamicsDraw {
+    /// Values besides the per-body and per-joint scales.
+    const SCALARS: usize = 7;
+
     fn nominal(n_bodies: usize, n_joints: usize, friction: f64) -> Self {
         Self {
             friction,
@@ -204,12 +220,15 @@ impl DynamicsDraw {
             mass_scale: vec![1.0; n_bodies],
             kp_scale: vec![1.0; n_joints],
             kd_scale: vec![1.0; n_joints],
+            push_step: 0,
+            push: [0.0; 2],
         }
     }
 
     fn flat(&self) -> Vec<f64> {
         let mut v = vec![self.friction];
         v.extend(self.com_offset);
+        v.extend([self.push_step as f64, self.push[0], self.push[1]]);
         v.extend(&self.mass_scale);
         v.extend(&self.kp_scale);
         v.extend(&self.kd_scale);
@@ -217,14 +236,17 @@ impl DynamicsDraw {
     }
 
     fn from_flat(v: &[f64], n_bodies: usize, n_joints: usize) -> Option<Self> {
-        if v.len() != 4 + n_bodies + 2 * n_joints {
+        let s = Self::SCALARS;
+        if v.len() != s + n_bodies + 2 * n_joints {
             return None;
         }
-        let (b, j) = (4 + n_bodies, 4 + n_bodies + n_joints);
+        let (b, j) = (s + n_bodies, s + n_bodies + n_joints);
         Some(Self {
             friction: v[0],
             com_offset: [v[1], v[2], v[3]],
-            mass_scale: v[4..b].to_vec(),
+            push_step: v[4] as usize,
+            push: [v[5], v[6]],
+            mass_scale: v[s..b].to_vec(),
             kp_scale: v[b..j].to_vec(),
             kd_scale: v[j..].to_vec(),
         })
@@ -322,13 +344,24 @@ impl Robot {
         self.draw = if self.dr.enabled {
             let rng = &mut self.sim.rng;
             let c = self.dr.com_offset;
-            DynamicsDraw {
+            let mut drawn = DynamicsDraw {
                 friction: draw(rng, self.dr.friction),
                 com_offset: [(); 3].map(|_| draw(rng, [-c, c])),
                 mass_scale: (0..n_bodies).map(|_| draw(rng, self.dr.mass_scale)).collect(),
                 kp_scale: (0..nu).map(|_| draw(rng, self.dr.kp_scale)).collect(),
                 kd_scale: (0..nu).map(|_| draw(rng, self.dr.kd_scale)).collect(),
+                push_step: 0,
+                push: [0.0; 2],
+            };
+            // Drawn last and only when on, so runs without pushes keep their streams.
+            if self.dr.push_velocity[1] > 0.0 {
+                let speed = draw(rng, self.dr.push_velocity);
+                let angle = rng.random_range(0.0..std::f64::consts::TAU);
+                let at = draw(rng, self.dr.push_at_s);
+                drawn.push_step = (at / self.actuation.ctrl_dt).round() as usize;
+                drawn.push = [speed * angle.cos(), speed * angle.sin()];
             }
+            drawn
         } else {
             DynamicsDraw::nominal(n_bodies, nu, nominal)
         };
@@ -381,6 +414,12 @@ impl Robot {
         for (j, t) in self.target.iter_mut().enumerate() {
             *t = self.default_pose[j] + self.actuation.action_scale * a[j] as f64;
         }
+        if self.draw.push != [0.0; 2] && self.sim.limit.elapsed == self.draw.push_step {
+            // The free joint's first two velocities are the root's world-frame x and y.
+            let qvel = self.sim.data.qvel_mut();
+            qvel[0] += self.draw.push[0];
+            qvel[1] += self.draw.push[1];
+        }
         for _ in 0..self.sim.frame_skip {
             self.compute_torques();
             self.sim.data.ctrl_mut().copy_from_slice(&self.torques);
@@ -421,7 +460,7 @@ impl Robot {
     /// after the robot's own.
     pub fn load_extra<'a>(&mut self, v: &'a [f64], task: &'static str) -> Result<&'a [f64], TaskError> {
         let (n_bodies, nu) = (self.draw.mass_scale.len(), self.n_joints());
-        let n_draw = 4 + n_bodies + 2 * nu;
+        let n_draw = DynamicsDraw::SCALARS + n_bodies + 2 * nu;
         let n = n_draw + (self.pending.len() + 2) * nu;
         if v.len() < n {
             return Err(TaskError::State { task, reason: format!("{} extra values, the robot keeps {n}", v.len()) });
@@ -450,6 +489,11 @@ impl Robot {
             for (axis, c) in ["x", "y", "z"].iter().zip(self.draw.com_offset) {
                 out.push((format!("com_offset/{axis}"), c));
             }
+        }
+        if self.dr.push_velocity[1] > 0.0 {
+            out.push(("push/step".to_string(), self.draw.push_step as f64));
+            out.push(("push/vx".to_string(), self.draw.push[0]));
+            out.push(("push/vy".to_string(), self.draw.push[1]));
         }
         for (b, s) in self.draw.mass_scale.iter().enumerate() {
             out.push((format!("mass_scale/{}", name(MjtObjBase::mjOBJ_BODY, b + 1)), *s));

@@ -30,6 +30,8 @@ pub struct TrainConfig {
     /// Hyperparameters of the architectures and regularisers. Unset fields take the paper's
     /// values for the task's column of its hyperparameter table (`workbench methods`).
     pub params: MethodParams,
+    /// The held-out dynamics `workbench deploy` evaluates the trained policy on (robot tasks).
+    pub deploy: crate::deploy::DeployConfig,
 }
 
 impl Default for TrainConfig {
@@ -43,6 +45,7 @@ impl Default for TrainConfig {
             checkpoint_every: 10,
             ppo: PpoConfig::default(),
             params: MethodParams::default(),
+            deploy: crate::deploy::DeployConfig::default(),
         }
     }
 }
@@ -122,6 +125,25 @@ pub fn override_task(task: &tasks::TaskParams, items: &[String]) -> Result<tasks
     let task: tasks::TaskParams = table.remove("task").expect("inserted").try_into()?;
     tasks::make_with(&task).map_err(|e| anyhow::anyhow!("--set: {e}"))?;
     Ok(task)
+}
+
+/// `deploy` with `deploy.<key>=<value>` overrides applied (`workbench deploy --set`).
+pub fn override_deploy(deploy: &crate::deploy::DeployConfig, items: &[String]) -> Result<crate::deploy::DeployConfig> {
+    let mut table = toml::Table::new();
+    table.insert("deploy".into(), toml::Value::try_from(deploy)?);
+    for item in items {
+        if !item.trim_start().starts_with("deploy.") {
+            bail!("--set {item}: only the deployment can change here (deploy.<key>=<value>)");
+        }
+        apply_override(&mut table, item)?;
+    }
+    let deploy: crate::deploy::DeployConfig = table
+        .remove("deploy")
+        .expect("inserted")
+        .try_into()
+        .map_err(|e: toml::de::Error| anyhow::anyhow!("--set: {}", e.message()))?;
+    deploy.validate()?;
+    Ok(deploy)
 }
 
 /// The task a config table names: `task = "x"` or `[task] name = "x"` (default pendulum).

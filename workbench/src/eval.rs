@@ -91,8 +91,20 @@ pub fn run_episodes_recorded(
     episodes: usize,
     record_frames: bool,
 ) -> Result<Vec<Episode>> {
+    let episode_seeds: Vec<u64> = (0..episodes).map(|k| seeds::eval_episode_seed(seed, k)).collect();
+    run_seeded(policy, task, &episode_seeds, record_frames)
+}
+
+/// One deterministic episode per seed, in order.
+pub fn run_seeded(
+    policy: &Policy,
+    task: &TaskParams,
+    episode_seeds: &[u64],
+    record_frames: bool,
+) -> Result<Vec<Episode>> {
     let threads = tasks::vec_env::cores();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let episodes = episode_seeds.len();
     let batch = 16.min(episodes.max(1));
     let mut out = Vec::with_capacity(episodes);
     for start in (0..episodes).step_by(batch) {
@@ -105,7 +117,7 @@ pub fn run_episodes_recorded(
             .iter()
             .zip(tasks.iter_mut().zip(obs.chunks_mut(d)))
             .map(|(&k, (t, o))| {
-                let s = seeds::eval_episode_seed(seed, k);
+                let s = episode_seeds[k];
                 t.reset(Some(s), o);
                 Episode {
                     seed: s,

@@ -79,6 +79,16 @@ impl Inspector {
         first_index: usize,
     ) -> Result<EvalSummary> {
         let eps = eval::run_episodes_recorded(policy, task, seed, episodes, true)?;
+        self.log_episodes(task, &eps, first_index)
+    }
+
+    /// Log recorded episodes of `task` (numbered from `first_index`) and summarise them.
+    pub fn log_episodes(
+        &self,
+        task: &tasks::TaskParams,
+        eps: &[eval::Episode],
+        first_index: usize,
+    ) -> Result<EvalSummary> {
         let probe = tasks::make_with(task)?;
         let control_dt = probe.spec().control_dt;
         let action_space = probe.spec().action.clone();
@@ -101,7 +111,7 @@ impl Inspector {
             })?;
         }
         self.rec.flush()?;
-        Ok(eval::summarize(&task.name, &eps, &action_space))
+        Ok(eval::summarize(&task.name, eps, &action_space))
     }
 
     /// A finished cell's training curve from its metrics.csv, as `train/<label>/<metric>`.

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod config;
 pub mod csvio;
+pub mod deploy;
 pub mod display;
 pub mod eval;
 #[cfg(feature = "rerun")]

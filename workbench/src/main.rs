@@ -83,6 +83,26 @@ enum Command {
         #[command(flatten)]
         inspect: InspectArgs,
     },
+    /// Evaluate a trained robot policy on held-out dynamics (`[deploy]`: latency, a motor
+    /// torque-speed limit, stronger sensor noise, friction and mass beyond training, a push),
+    /// over 6-second trajectories with Sm over each whole one; the paper's hardware question.
+    Deploy {
+        /// Run directory written by `train`.
+        dir: PathBuf,
+        #[arg(long, default_value_t = 20)]
+        episodes: usize,
+        /// Print the summary as JSON (the keys of `eval --json`).
+        #[arg(long)]
+        json: bool,
+        #[arg(long, value_enum, default_value_t = Convention::Paper)]
+        sm_convention: Convention,
+        /// Change the deployment, `deploy.<key>=<value>` (e.g. `--set deploy.friction=[0.05,0.1]`,
+        /// `--set deploy.push_velocity=[0.0,0.0]`).
+        #[arg(long = "set", value_name = "deploy.KEY=VALUE")]
+        set: Vec<String>,
+        #[command(flatten)]
+        inspect: InspectArgs,
+    },
     /// Replay a trained policy into rerun: actions, spectra and the 3D rollout per episode.
     View {
         /// Run directory written by `train`.
@@ -282,6 +302,23 @@ fn real_main() -> Result<()> {
             };
             print_summary(&summary, json, sm_convention);
         }
+        Command::Deploy { dir, episodes, json, sm_convention, set, inspect } => {
+            if episodes == 0 {
+                bail!("--episodes must be at least 1");
+            }
+            let loaded = run::load(&dir)?;
+            let cfg = workbench::config::override_deploy(&loaded.config.deploy, &set)?;
+            let (policy, trained, seed) = (&loaded.policy, &loaded.config.task, loaded.config.seed);
+            let summary = match open_inspector(&inspect, "workbench-deploy")? {
+                None => workbench::deploy::evaluate(policy, trained, &cfg, seed, episodes)?,
+                Some(mut ins) => {
+                    set_convention(&mut ins, sm_convention);
+                    let (task, eps) = workbench::deploy::run(policy, trained, &cfg, seed, episodes, true)?;
+                    log_recorded(&ins, &task, &eps)?
+                }
+            };
+            print_summary(&summary, json, sm_convention);
+        }
         Command::View { dir, episodes, inspect } => {
             if episodes == 0 {
                 bail!("--episodes must be at least 1");
@@ -470,6 +507,18 @@ fn inspect_loaded(ins: &Inspector, loaded: &run::LoadedRun, episodes: usize) -> 
     #[cfg(not(feature = "rerun"))]
     {
         let _ = (loaded, episodes);
+        match *ins {}
+    }
+}
+
+fn log_recorded(ins: &Inspector, task: &tasks::TaskParams, eps: &[eval::Episode]) -> Result<eval::EvalSummary> {
+    #[cfg(feature = "rerun")]
+    {
+        ins.log_episodes(task, eps, 0)
+    }
+    #[cfg(not(feature = "rerun"))]
+    {
+        let _ = (task, eps);
         match *ins {}
     }
 }

@@ -15,6 +15,12 @@ pub fn eval_episode_seed(seed: u64, episode: usize) -> u64 {
     (1 << 63) | (seed << 24) | episode as u64
 }
 
+/// Deployment episode `k`: the upper half of the evaluation's episode range (evaluations of
+/// fewer than 2^23 episodes never meet it).
+pub fn deploy_episode_seed(seed: u64, episode: usize) -> u64 {
+    eval_episode_seed(seed, (1 << 23) | episode)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -31,5 +37,10 @@ mod tests {
             }
         }
         assert_ne!(eval_episode_seed(1, 0), eval_episode_seed(0, 1));
+        let eval: std::collections::HashSet<u64> = (0..1000).map(|k| eval_episode_seed(3, k)).collect();
+        assert!(
+            (0..1000)
+                .all(|k| !eval.contains(&deploy_episode_seed(3, k)) && !train.contains(&deploy_episode_seed(3, k)))
+        );
     }
 }

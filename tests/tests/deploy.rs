@@ -1,0 +1,84 @@
+//! `deploy`: each held-out perturbation alone changes the rollout, the deployment differs from
+//! `eval` and is reproducible by seed, and bad settings are clear errors.
+
+use methods::Method;
+use tasks::TaskParams;
+use workbench::deploy::{self, DeployConfig};
+use workbench::eval;
+use workbench::policy::Policy;
+use workbench::ppo::{PpoConfig, Trainer};
+
+fn velocity() -> TaskParams {
+    TaskParams::named("velocity")
+}
+
+/// An untrained velocity policy (its actions are small but state-dependent, which is all the
+/// comparisons need).
+fn policy() -> Policy {
+    let cfg = PpoConfig { n_envs: 1, n_steps: 4, value_hidden: vec![32], ..PpoConfig::robotics() };
+    Trainer::new(&velocity(), cfg, Method::vanilla(), 5).unwrap().policy
+}
+
+/// Actions and rewards of every step of every episode.
+fn trace(eps: &[eval::Episode]) -> Vec<(Vec<Vec<f64>>, Vec<f64>)> {
+    eps.iter().map(|e| (e.actions.clone(), e.rewards.clone())).collect()
+}
+
+fn short(cfg: DeployConfig) -> DeployConfig {
+    DeployConfig { duration_s: 3.0, push_at_s: [0.5, 1.0], ..cfg }
+}
+
+#[test]
+fn each_perturbation_alone_changes_the_rollout() {
+    let p = policy();
+    let run = |cfg: DeployConfig| trace(&deploy::run(&p, &velocity(), &short(cfg), 0, 2, false).unwrap().1);
+    let none = run(DeployConfig::none());
+    assert_eq!(none[0].0.len(), 150, "3 s at 50 Hz without a fall");
+    let on = DeployConfig::default();
+    let alone: [(&str, DeployConfig); 6] = [
+        ("latency", DeployConfig { latency_steps: on.latency_steps, ..DeployConfig::none() }),
+        ("motor speed limit", DeployConfig { motor_max_speed: on.motor_max_speed, ..DeployConfig::none() }),
+        ("sensor noise", DeployConfig { sensor_noise_scale: on.sensor_noise_scale, ..DeployConfig::none() }),
+        ("friction", DeployConfig { friction: on.friction, ..DeployConfig::none() }),
+        ("mass", DeployConfig { mass_scale: on.mass_scale, ..DeployConfig::none() }),
+        ("push", DeployConfig { push_velocity: on.push_velocity, ..DeployConfig::none() }),
+    ];
+    for (name, cfg) in alone {
+        assert_ne!(run(cfg), none, "{name} alone left the rollout unchanged");
+    }
+}
+
+#[test]
+fn deploy_differs_from_eval_and_repeats_by_seed() {
+    let p = policy();
+    let cfg = DeployConfig::default();
+    let a = deploy::evaluate(&p, &velocity(), &cfg, 3, 4).unwrap();
+    let b = deploy::evaluate(&p, &velocity(), &cfg, 3, 4).unwrap();
+    assert_eq!(a, b, "same seed, same deployment");
+    let other = deploy::evaluate(&p, &velocity(), &cfg, 4, 4).unwrap();
+    assert_ne!(a.returns, other.returns, "another seed, other episodes");
+    assert!(a.lengths.iter().all(|l| *l <= 300), "6-second trajectories: {:?}", a.lengths);
+    let e = eval::evaluate(&p, &velocity(), 3, 4).unwrap();
+    assert_ne!(a.returns, e.returns);
+    // Even with no perturbation the deployment's episodes are not eval's (own seeds, 6 s).
+    let quiet = deploy::evaluate(&p, &velocity(), &DeployConfig::none(), 3, 4).unwrap();
+    assert_ne!(quiet.returns, e.returns);
+}
+
+#[test]
+fn bad_deployments_are_clear_errors() {
+    let p = policy();
+    let err =
+        deploy::run(&p, &TaskParams::named("ant"), &DeployConfig::default(), 0, 1, false).unwrap_err().to_string();
+    assert!(err.contains("robot task") && err.contains("eval"), "{err}");
+    let bad = DeployConfig { latency_steps: [2, 1], ..DeployConfig::default() };
+    let err = deploy::run(&p, &velocity(), &bad, 0, 1, false).unwrap_err().to_string();
+    assert!(err.contains("deploy.latency_steps"), "{err}");
+    let err = workbench::config::override_deploy(&DeployConfig::default(), &["deploy.fricton=[1.0,1.0]".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("fricton"), "{err}");
+    let err =
+        workbench::config::override_deploy(&DeployConfig::default(), &["task.x=1".into()]).unwrap_err().to_string();
+    assert!(err.contains("deploy.<key>"), "{err}");
+}
