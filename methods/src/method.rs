@@ -65,10 +65,21 @@ pub const PRESETS: &[(&str, Architecture, Regularizer)] = &[
     ("lipsnet_l2c2", Architecture::Lipsnet, Regularizer::L2c2),
 ];
 
+/// A method name ending in this (`vanilla_no_dr`) is that method trained without the task's
+/// domain randomisation: the paper's ablation. The network and loss are the method's; the
+/// training configuration turns the task's DR off.
+pub const NO_DR_SUFFIX: &str = "_no_dr";
+
+/// Whether the method name asks for training without domain randomisation.
+pub fn without_dr(name: &str) -> bool {
+    name.trim().ends_with(NO_DR_SUFFIX)
+}
+
 /// A method name: a preset (`lipsnet_caps`), `architecture+regulariser` (`local_sn+caps`), or
 /// either part alone (`liu_lipschitz` = with no regulariser, `caps` = on the plain MLP).
 pub fn parse(name: &str) -> Result<(Architecture, Regularizer), String> {
     let name = name.trim();
+    let name = name.strip_suffix(NO_DR_SUFFIX).unwrap_or(name);
     if let Some((_, a, r)) = PRESETS.iter().find(|(n, _, _)| *n == name) {
         return Ok((*a, *r));
     }
@@ -248,6 +259,9 @@ mod tests {
         assert_eq!(parse("lipsnet+l2c2"), parse("lipsnet_l2c2"));
         assert_eq!(parse("mlp+none"), parse("vanilla"));
         assert_eq!(parse("liu_lipschitz"), Ok((Architecture::LiuLipschitz, Regularizer::None)));
+        assert_eq!(parse("vanilla_no_dr"), parse("vanilla"));
+        assert_eq!(parse("lipsnet+l2c2_no_dr"), parse("lipsnet_l2c2"));
+        assert!(without_dr("vanilla_no_dr") && !without_dr("vanilla"));
         let e = parse("lipsnet+cap").unwrap_err();
         assert!(e.contains("unknown method 'lipsnet+cap'") && e.contains("l2c2"), "{e}");
         assert!(parse("vanila").is_err());

@@ -72,6 +72,9 @@ impl TrainConfig {
         for item in overrides {
             apply_override(&mut table, item)?;
         }
+        if table.get("method").and_then(|m| m.as_str()).is_some_and(methods::method::without_dr) {
+            apply_override(&mut table, "task.domain_randomization=false")?;
+        }
         fill_params_from_paper(&mut table)?;
         if let Some(family) = task_family(&table) {
             fill_ppo_for_family(&mut table, &family)?;
@@ -84,6 +87,18 @@ impl TrainConfig {
     }
 
     pub fn validate(&self) -> Result<()> {
+        if methods::method::without_dr(&self.method) {
+            let dr = self.task.options.get("domain_randomization");
+            if tasks::registry::info(&self.task.name)?.family == "gymnasium" {
+                bail!("method {}: task '{}' has no domain randomisation to turn off", self.method, self.task.name);
+            }
+            if dr != Some(&toml::Value::Boolean(false)) {
+                bail!(
+                    "method {} trains without domain randomisation, but task.domain_randomization is set; drop it, or use the method without _no_dr",
+                    self.method
+                );
+            }
+        }
         // Building the task checks its options (a few ms for a MuJoCo model).
         tasks::make_with(&self.task).map_err(|e| anyhow::anyhow!("task: {e}"))?;
         self.resolved_method()?;
@@ -262,6 +277,21 @@ mod tests {
         assert!(err.contains("n_step"), "{err}");
         let err = TrainConfig::from_toml("seed = 1\n[ppo]\nbatchsize = 3\n", "x.toml").unwrap_err().to_string();
         assert!(err.contains("batchsize") && err.contains("line 3"), "{err}");
+    }
+
+    #[test]
+    fn no_dr_methods_train_their_method_with_the_randomisation_off() {
+        let cfg = TrainConfig::resolve(None, &["task=\"velocity\"".into(), "method=\"vanilla_no_dr\"".into()]).unwrap();
+        assert_eq!(cfg.task.options.get("domain_randomization"), Some(&toml::Value::Boolean(false)));
+        assert_eq!(cfg.resolved_method().unwrap().0.label(), "mlp+none");
+        let on = TrainConfig::resolve(None, &["task=\"velocity\"".into()]).unwrap();
+        assert!(on.task.options.get("domain_randomization").is_none());
+        let err = TrainConfig::resolve(None, &["task=\"ant\"".into(), "method=\"vanilla_no_dr\"".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("no domain randomisation"), "{err}");
+        let edited = TrainConfig { method: "vanilla_no_dr".into(), ..on };
+        assert!(edited.validate().unwrap_err().to_string().contains("task.domain_randomization"));
     }
 
     #[test]
