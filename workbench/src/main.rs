@@ -91,7 +91,8 @@ enum Command {
         dir: PathBuf,
         #[arg(long, default_value_t = 20)]
         episodes: usize,
-        /// Print the summary as JSON (the keys of `eval --json`).
+        /// Print the summary as JSON (the keys of `eval --json`); it is also written to
+        /// `RUN/deploy.json`, where `report` finds it.
         #[arg(long)]
         json: bool,
         #[arg(long, value_enum, default_value_t = Convention::Paper)]
@@ -317,7 +318,13 @@ fn real_main() -> Result<()> {
                     log_recorded(&ins, &task, &eps)?
                 }
             };
+            // Beside eval.json, where `report` finds it.
+            let path = dir.join(run::DEPLOY);
+            run::write_atomic(&path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
             print_summary(&summary, json, sm_convention);
+            if !json {
+                println!("written to {}", path.display());
+            }
         }
         Command::View { dir, episodes, inspect } => {
             if episodes == 0 {

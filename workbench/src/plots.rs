@@ -64,6 +64,7 @@ pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Ve
         let both = rows_with(&|r| r.sm.mean.is_finite() && r.ret.mean.is_finite());
         let (sm, ret) = (rows_with(&|r| r.sm.mean.is_finite()), rows_with(&|r| r.ret.mean.is_finite()));
         let with_paper = rows_with(&|r| r.paper.is_some() && r.ret.mean.is_finite());
+        let deployed = rows_with(&|r| r.deploy_sm.is_some() && r.ret.mean.is_finite());
         let curves = training_curves(task, cells);
         let spectra = representative_spectra(task, cells, report.sm_convention);
         let figures = [
@@ -73,6 +74,7 @@ pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Ve
             (format!("bars_return_{task}"), Figure::Bars(&ret, Metric::Return), !ret.is_empty()),
             (format!("spectrum_{task}"), Figure::Spectrum(&spectra), !spectra.is_empty()),
             (format!("paper_{task}"), Figure::Paper(&with_paper), !with_paper.is_empty()),
+            (format!("deploy_{task}"), Figure::Deploy(&deployed), !deployed.is_empty()),
         ];
         for (name, figure, has_data) in &figures {
             if *has_data {
@@ -138,6 +140,7 @@ enum Figure<'a> {
     Bars(&'a [&'a Row], Metric),
     Spectrum(&'a [Spectrum]),
     Paper(&'a [&'a Row]),
+    Deploy(&'a [&'a Row]),
 }
 
 #[derive(Clone, Copy)]
@@ -173,6 +176,7 @@ impl Figure<'_> {
             Figure::Bars(rows, metric) => draw_bars(&root, task, rows, *metric, theme)?,
             Figure::Spectrum(spectra) => draw_spectrum(&root, task, spectra, theme)?,
             Figure::Paper(rows) => draw_against_paper(&root, task, rows, theme)?,
+            Figure::Deploy(rows) => draw_deployment(&root, task, rows, theme)?,
         }
         root.present()?;
         Ok(())
@@ -553,6 +557,30 @@ where
         .collect();
     paired_bars(&left, rows, &returns, "evaluation return", theme)?;
     paired_bars(&right, rows, &sm, "Sm / Vanilla's Sm (lower = smoother)", theme)?;
+    Ok(())
+}
+
+/// The paper's real-world bars: per method, return and Sm in simulation (`eval`, dark) above
+/// the same on held-out dynamics (`deploy`, light); whiskers ±1 sd over seeds.
+fn draw_deployment<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    task: &str,
+    rows: &[&Row],
+    theme: &Theme,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let legend =
+        vec![("eval".to_string(), RGBColor(60, 60, 60)), ("deploy (held-out)".to_string(), RGBColor(190, 190, 190))];
+    let title = format!("{task}: simulation (dark) and held-out dynamics (light); whiskers = ±1 sd");
+    let area = frame(root, &title, &legend, theme)?;
+    let (left, right) = area.split_horizontally(area.dim_in_pixel().0 / 2);
+    let pair = |ours: &Stat, deployed: &Option<Stat>| (ours.mean, ours.sd, deployed.as_ref().map(|d| (d.mean, d.sd)));
+    let returns: Vec<Paired> = rows.iter().map(|r| pair(&r.ret, &r.deploy_ret)).collect();
+    let sm: Vec<Paired> = rows.iter().map(|r| pair(&r.sm, &r.deploy_sm)).collect();
+    paired_bars(&left, rows, &returns, "return", theme)?;
+    paired_bars(&right, rows, &sm, "Sm (lower = smoother)", theme)?;
     Ok(())
 }
 

@@ -58,6 +58,9 @@ pub struct Row {
     pub paper: Option<PaperCell>,
     /// The paper's Sm over its Vanilla's.
     pub paper_sm_ratio: Option<f64>,
+    /// Return and Sm under `deploy` (held-out dynamics), over the seeds that have it.
+    pub deploy_ret: Option<Stat>,
+    pub deploy_sm: Option<Stat>,
 }
 
 impl Row {
@@ -103,6 +106,8 @@ pub struct CellResult {
     pub seed: u64,
     pub dir: PathBuf,
     pub eval: EvalSummary,
+    /// `workbench deploy`'s summary, where the cell has one (`deploy.json`).
+    pub deploy: Option<EvalSummary>,
 }
 
 /// Every finished cell under `dir/cells/<task>/<method>/s<seed>`.
@@ -130,14 +135,20 @@ pub fn collect(dir: &Path) -> Result<(Vec<CellResult>, Vec<String>)> {
                     missing.push(label);
                     continue;
                 }
-                let eval: EvalSummary = serde_json::from_str(&std::fs::read_to_string(&eval_path)?)
-                    .with_context(|| format!("cannot parse {}", eval_path.display()))?;
+                let read = |path: &Path| -> Result<EvalSummary> {
+                    serde_json::from_str(&std::fs::read_to_string(path)?)
+                        .with_context(|| format!("cannot parse {}", path.display()))
+                };
+                let eval = read(&eval_path)?;
+                let deploy_path = cell_dir.join(run::DEPLOY);
+                let deploy = if deploy_path.exists() { Some(read(&deploy_path)?) } else { None };
                 found.push(CellResult {
                     task: file_name(&task_dir),
                     method: file_name(&method_dir),
                     seed,
                     dir: cell_dir,
                     eval,
+                    deploy,
                 });
             }
         }
@@ -158,15 +169,23 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
     let order = |m: &str| crate::bench::PAPER_METHODS.iter().position(|p| *p == m).unwrap_or(usize::MAX);
     let mut rows: Vec<Row> = groups
         .into_iter()
-        .map(|((task, method), cs)| Row {
-            seeds: cs.iter().map(|c| c.seed).collect(),
-            ret: Stat::of(&cs.iter().map(|c| c.eval.return_mean).collect::<Vec<_>>(), 2000),
-            sm: Stat::of(&cs.iter().map(|c| c.eval.sm(convention).0).collect::<Vec<_>>(), 2000),
-            paper: if convention == Convention::Paper { paper::cell(&task, &method) } else { None },
-            task,
-            method,
-            sm_ratio: None,
-            paper_sm_ratio: None,
+        .map(|((task, method), cs)| {
+            let deployed: Vec<&EvalSummary> = cs.iter().filter_map(|c| c.deploy.as_ref()).collect();
+            let deploy_stat = |f: &dyn Fn(&EvalSummary) -> f64| {
+                (!deployed.is_empty()).then(|| Stat::of(&deployed.iter().map(|d| f(d)).collect::<Vec<_>>(), 2000))
+            };
+            Row {
+                deploy_ret: deploy_stat(&|d| d.return_mean),
+                deploy_sm: deploy_stat(&|d| d.sm(convention).0),
+                seeds: cs.iter().map(|c| c.seed).collect(),
+                ret: Stat::of(&cs.iter().map(|c| c.eval.return_mean).collect::<Vec<_>>(), 2000),
+                sm: Stat::of(&cs.iter().map(|c| c.eval.sm(convention).0).collect::<Vec<_>>(), 2000),
+                paper: if convention == Convention::Paper { paper::cell(&task, &method) } else { None },
+                task,
+                method,
+                sm_ratio: None,
+                paper_sm_ratio: None,
+            }
         })
         .collect();
     let vanilla: BTreeMap<String, (f64, Option<f64>)> = rows
@@ -230,6 +249,40 @@ fn digits_for(values: impl Iterator<Item = f64>) -> usize {
 }
 
 impl Report {
+    /// Per task with deployments: each method's return and Sm under `eval` and under `deploy`
+    /// (held-out dynamics), and how much rougher its actions get there.
+    fn deployment_markdown(&self) -> String {
+        let mut md = String::new();
+        let mut tasks: Vec<&str> =
+            self.rows.iter().filter(|r| r.deploy_sm.is_some()).map(|r| r.task.as_str()).collect();
+        tasks.dedup();
+        for task in tasks {
+            let rows: Vec<&Row> = self.rows.iter().filter(|r| r.task == task && r.deploy_sm.is_some()).collect();
+            let (dr, ds) =
+                (digits_for(rows.iter().map(|r| r.ret.mean)), digits_for(rows.iter().map(|r| r.sm.mean)) + 1);
+            let _ = write!(
+                md,
+                "\n## {task}: deployment on held-out dynamics\n\n`workbench deploy` (latency, motor speed limit, stronger sensor noise, friction and mass beyond training, a push; 6 s trajectories). Mean ± sd over the seeds deployed.\n\n| method | seeds | eval return | deploy return | eval Sm | deploy Sm | deploy Sm / eval Sm |\n|---|---|---|---|---|---|---|\n"
+            );
+            for r in rows {
+                let (Some(dret), Some(dsm)) = (&r.deploy_ret, &r.deploy_sm) else { continue };
+                let pm = |s: &Stat, d: usize| format!("{:.d$} ± {:.d$}", s.mean, s.sd);
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {} | {} | {} | {} | {:.2} |",
+                    r.method,
+                    dsm.n,
+                    pm(&r.ret, dr),
+                    pm(dret, dr),
+                    pm(&r.sm, ds),
+                    pm(dsm, ds),
+                    dsm.mean / r.sm.mean
+                );
+            }
+        }
+        md
+    }
+
     pub fn markdown(&self) -> String {
         let scale = match self.sm_convention {
             Convention::Paper => "Sm on the seed paper's scale (|FFT| of env-unit actions, per episode)",
@@ -286,6 +339,7 @@ impl Report {
                 }
             }
         }
+        md += &self.deployment_markdown();
         let _ = write!(
             md,
             "\n## Against Vanilla\n\nTasks excluded: {}.\n\n| method | mean Sm improvement | worst-case return degradation |\n|---|---|---|\n",
@@ -400,7 +454,7 @@ pub(crate) fn fake_cell(task: &str, method: &str, seed: u64, ret: f64, sm: f64, 
         lengths: vec![10],
         task_metrics: Default::default(),
     };
-    CellResult { task: task.into(), method: method.into(), seed, dir, eval }
+    CellResult { task: task.into(), method: method.into(), seed, dir, eval, deploy: None }
 }
 
 #[cfg(test)]
@@ -420,6 +474,35 @@ mod tests {
 
     fn result(task: &str, method: &str, seed: u64, ret: f64, sm: f64) -> CellResult {
         fake_cell(task, method, seed, ret, sm, PathBuf::new())
+    }
+
+    #[test]
+    fn deployments_get_their_own_table_beside_the_evaluation() {
+        let deployed = |c: CellResult, ret: f64, sm: f64| {
+            let mut d = c.eval.clone();
+            (d.return_mean, d.sm_mean) = (ret, sm);
+            CellResult { deploy: Some(d), ..c }
+        };
+        let cells = vec![
+            deployed(result("velocity", "vanilla", 0, 10.0, 2.0), 6.0, 3.0),
+            deployed(result("velocity", "vanilla", 1, 12.0, 2.0), 8.0, 3.0),
+            result("velocity", "lipsnet_l2c2", 0, 11.0, 1.0),
+        ];
+        let r = build(&cells, vec![], &[], Convention::Paper);
+        let vanilla = r.rows.iter().find(|r| r.method == "vanilla").unwrap();
+        assert_eq!(vanilla.deploy_ret.as_ref().unwrap().mean, 7.0);
+        assert!(r.rows.iter().find(|r| r.method == "lipsnet_l2c2").unwrap().deploy_sm.is_none());
+        let md = r.markdown();
+        assert!(md.contains("deployment on held-out dynamics"), "{md}");
+        assert!(
+            md.contains("| vanilla | 2 | 11.00 ± 1.00 | 7.00 ± 1.00 | 2.0000 ± 0.0000 | 3.0000 ± 0.0000 | 1.50 |"),
+            "{md}"
+        );
+        let section = md.split("deployment on held-out dynamics").nth(1).unwrap().split("## Against").next().unwrap();
+        assert!(!section.contains("lipsnet_l2c2"), "undeployed rows stay out of that table: {section}");
+        let tmp = tempfile::tempdir().unwrap();
+        let written = crate::plots::write_all(tmp.path(), &r, &[]).unwrap();
+        assert!(written.iter().any(|p| p.ends_with("deploy_velocity.svg")), "{written:?}");
     }
 
     #[test]

@@ -19,6 +19,8 @@ pub const CONFIG: &str = "config.toml";
 pub const METRICS: &str = "metrics.csv";
 pub const MODEL: &str = "model.safetensors";
 pub const EVAL: &str = "eval.json";
+/// `workbench deploy`'s summary (held-out dynamics), when it has been run.
+pub const DEPLOY: &str = "deploy.json";
 pub const CHECKPOINT: &str = "checkpoint";
 /// Domain-randomisation draws, one row per training episode: iteration it began in, env, values.
 pub const DRAWS: &str = "randomization.csv";
