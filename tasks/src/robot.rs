@@ -9,7 +9,7 @@
 //! without touching the model. The price is an explicit damping term, stable at
 //! `kd·dt/I ≪ 2` (0.5 · 0.005 / ~0.01 kg·m² for the Go1's lightest link, with armature).
 
-use crate::mujoco_env::{Sim, own_copy};
+use crate::mujoco_env::{Physics, Sim, object_id, own_copy, sensor_adr};
 use crate::{TaskError, TaskRng};
 use mujoco_rs::prelude::*;
 use rand::Rng;
@@ -238,6 +238,73 @@ pub fn uniform_noise(rng: &mut TaskRng, level: f64) -> f64 {
 
 fn draw(rng: &mut TaskRng, [lo, hi]: [f64; 2]) -> f64 {
     if lo == hi { lo } else { rng.random_range(lo..hi) }
+}
+
+/// What the robot's IMU says, clean.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BaseState {
+    /// Base-frame linear and angular velocity.
+    pub lin_vel: [f64; 3],
+    pub ang_vel: [f64; 3],
+    /// Gravity direction in the base frame (legged_gym `projected_gravity`).
+    pub gravity: [f64; 3],
+}
+
+/// The IMU of a legged model: site `imu` with sensors `gyro` and `local_linvel` (shared by the
+/// Go1 tasks).
+#[derive(Debug, Clone, Copy)]
+pub struct Imu {
+    site: usize,
+    gyro: usize,
+    linvel: usize,
+}
+
+impl Imu {
+    pub fn find(m: &MjModel, task: &'static str) -> Result<Self, TaskError> {
+        Ok(Self {
+            site: object_id(m, task, MjtObjBase::mjOBJ_SITE, "imu")?,
+            gyro: sensor_adr(m, task, "gyro")?,
+            linvel: sensor_adr(m, task, "local_linvel")?,
+        })
+    }
+
+    /// Base velocities and gravity of the current state.
+    pub fn read(&self, d: &Physics) -> BaseState {
+        let s = d.sensordata();
+        let r = d.site_xmat()[self.site];
+        BaseState {
+            lin_vel: [s[self.linvel], s[self.linvel + 1], s[self.linvel + 2]],
+            ang_vel: [s[self.gyro], s[self.gyro + 1], s[self.gyro + 2]],
+            // R^T·(0, 0, −1): minus the bottom row of the site's rotation.
+            gravity: [-r[6], -r[7], -r[8]],
+        }
+    }
+}
+
+/// legged_gym's proprioceptive observation pieces, noised by the robot's DR levels in raw units
+/// and then scaled: base (linear velocity ·2, angular velocity ·0.25, gravity) and joints
+/// (angle − default, velocity ·0.05). Noise is drawn in that order, so tasks that place other
+/// entries between the two parts keep one random stream.
+pub fn proprioception(robot: &mut Robot, b: &BaseState) -> ([f64; 9], [f64; 24]) {
+    let q: [f64; 12] = std::array::from_fn(|j| robot.joint_pos(j) - robot.default_pose[j]);
+    let qd: [f64; 12] = std::array::from_fn(|j| robot.joint_vel(j));
+    let dr = robot.dr.clone();
+    let rng = &mut robot.sim.rng;
+    let mut noisy = |x: f64, level: f64| x + uniform_noise(rng, dr.level(level));
+    let (raw, levels) = (
+        [b.lin_vel, b.ang_vel, b.gravity],
+        [(dr.lin_vel_noise, 2.0), (dr.ang_vel_noise, 0.25), (dr.gravity_noise, 1.0)],
+    );
+    let mut base = [0.0; 9];
+    for (i, x) in base.iter_mut().enumerate() {
+        let (level, scale) = levels[i / 3];
+        *x = scale * noisy(raw[i / 3][i % 3], level);
+    }
+    let mut joints = [0.0; 24];
+    for (j, x) in joints.iter_mut().enumerate() {
+        *x = if j < 12 { noisy(q[j], dr.joint_pos_noise) } else { 0.05 * noisy(qd[j - 12], dr.joint_vel_noise) };
+    }
+    (base, joints)
 }
 
 /// A simulated robot: one env's MuJoCo state on its own model copy, the actuated joints and

@@ -8,7 +8,8 @@
 //! before the scaling (legged_gym scales its noise by the same factors, so this is the same).
 
 use crate::mujoco_env::{Physics, object_id, sensor_adr, shared_model};
-use crate::robot::{ActuationConfig, DomainRandomization, Robot, bool_or_table, uniform_noise};
+pub use crate::robot::BaseState;
+use crate::robot::{ActuationConfig, DomainRandomization, Imu, Robot, bool_or_table, proprioception};
 use crate::{BoxSpace, StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
 use mujoco_rs::prelude::*;
 use rand::Rng;
@@ -179,9 +180,7 @@ impl Default for VelocityConfig {
 
 /// Named places in the model, looked up once.
 struct Ids {
-    imu: usize,
-    gyro: usize,
-    linvel: usize,
+    imu: Imu,
     feet: [usize; 4],
     foot_sites: [usize; 4],
     trunk_contact: usize,
@@ -206,9 +205,7 @@ impl Ids {
         limb[..4].copy_from_slice(&thigh);
         limb[4..].copy_from_slice(&calf);
         Ok(Self {
-            imu: object_id(m, NAME, MjtObjBase::mjOBJ_SITE, "imu")?,
-            gyro: s("gyro")?,
-            linvel: s("local_linvel")?,
+            imu: Imu::find(m, NAME)?,
             feet: leg("foot_contact")?,
             foot_sites: sites.try_into().expect("four legs"),
             trunk_contact: s("trunk_contact")?,
@@ -216,16 +213,6 @@ impl Ids {
             trunk: object_id(m, NAME, MjtObjBase::mjOBJ_BODY, "trunk")?,
         })
     }
-}
-
-/// What the robot's sensors say after a step, clean.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct BaseState {
-    /// Base-frame linear and angular velocity.
-    pub lin_vel: [f64; 3],
-    pub ang_vel: [f64; 3],
-    /// Gravity direction in the base frame (legged_gym `projected_gravity`).
-    pub gravity: [f64; 3],
 }
 
 /// Per-episode task state beyond the robot's: part of the saved state.
@@ -383,15 +370,7 @@ impl Velocity {
 
     /// Base velocities and gravity from the IMU, clean.
     pub fn base_state(&self) -> BaseState {
-        let d = &self.robot.sim.data;
-        let s = d.sensordata();
-        let r = d.site_xmat()[self.ids.imu];
-        BaseState {
-            lin_vel: [s[self.ids.linvel], s[self.ids.linvel + 1], s[self.ids.linvel + 2]],
-            ang_vel: [s[self.ids.gyro], s[self.ids.gyro + 1], s[self.ids.gyro + 2]],
-            // R^T·(0, 0, −1): minus the bottom row of the site's rotation.
-            gravity: [-r[6], -r[7], -r[8]],
-        }
+        self.ids.imu.read(&self.robot.sim.data)
     }
 
     fn contact(&self, adr: usize) -> bool {
@@ -417,19 +396,12 @@ impl Velocity {
 
     fn observe(&mut self, obs: &mut [f32]) {
         let b = self.base_state();
-        let q: Vec<f64> = (0..ACT_DIM).map(|j| self.robot.joint_pos(j) - self.robot.default_pose[j]).collect();
-        let qd: Vec<f64> = (0..ACT_DIM).map(|j| self.robot.joint_vel(j)).collect();
-        let dr = &self.cfg.domain_randomization;
-        let rng = &mut self.robot.sim.rng;
-        let mut noisy = |x: f64, level: f64| x + uniform_noise(rng, dr.level(level));
+        let (base, joints) = proprioception(&mut self.robot, &b);
         let mut o = Vec::with_capacity(OBS_DIM);
-        o.extend(b.lin_vel.map(|v| 2.0 * noisy(v, dr.lin_vel_noise)));
-        o.extend(b.ang_vel.map(|v| 0.25 * noisy(v, dr.ang_vel_noise)));
-        o.extend(b.gravity.map(|g| noisy(g, dr.gravity_noise)));
+        o.extend(base);
         let c = self.ep.command;
         o.extend([2.0 * c[0], 2.0 * c[1], 0.25 * c[2]]);
-        o.extend(q.iter().map(|x| noisy(*x, dr.joint_pos_noise)));
-        o.extend(qd.iter().map(|x| 0.05 * noisy(*x, dr.joint_vel_noise)));
+        o.extend(joints);
         o.extend(self.ep.last_action);
         for (dst, v) in obs.iter_mut().zip(o) {
             // legged_gym `clip_observations 100`.
