@@ -6,6 +6,7 @@
 //! function; [`registry`] maps names to constructors; [`VecEnv`] steps N copies on all cores.
 
 pub mod ant;
+pub mod imitation;
 pub mod mujoco_env;
 pub mod params;
 pub mod pendulum;

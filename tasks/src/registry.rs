@@ -1,6 +1,7 @@
 //! Task names -> constructors (with each task's default configuration).
 
 use crate::ant::{Ant, AntConfig};
+use crate::imitation::Imitation;
 use crate::pendulum::{Pendulum, PendulumConfig};
 use crate::reacher::{Reacher, ReacherConfig};
 use crate::velocity::Velocity;
@@ -63,6 +64,15 @@ pub fn registry() -> &'static [TaskInfo] {
             paper_steps: 300_000_000,
             family: "velocity",
             make: |p| Ok(Box::new(Velocity::from_params(p)?)),
+        },
+        TaskInfo {
+            name: "imitation",
+            summary: "Go1-class quadruped imitates the dog_pace clip retargeted from Laikago, with domain randomisation (MuJoCo)",
+            reference: "Peng et al. 2020 motion imitation (motion_imitation imitation_task.py), 50 Hz, no action filter",
+            // The reference code's default budget (motion_imitation run.py).
+            paper_steps: 200_000_000,
+            family: "motion_imitation",
+            make: |p| Ok(Box::new(Imitation::from_params(p)?)),
         },
     ]
 }
