@@ -25,7 +25,9 @@
 //!   perturbations are not implemented.
 //! * **Termination**: a floor contact of any robot body but the four calves (their knees may
 //!   touch, `allow_knee_contact`), root drift from the reference over 1 m, root orientation error
-//!   over 0.5π. Episodes of 12 s (600 steps), Peng's 600-step length without his curriculum.
+//!   over 0.5π. Episodes of 20 s, Peng's 600 steps at 30 Hz, so 1000 steps at our 50 Hz (the seed
+//!   paper's imitation returns, ~700, exceed what 600 steps of a reward ≤ 1 can give), without
+//!   Peng's 20 → 600-step curriculum.
 //! * **Action**: `q* = q_default + 0.5·a` through the shared actuation layer (Peng's
 //!   pose-offset action; scale 0.5 as Playground's Go1, since the clip's hips are up to 0.8 rad
 //!   from the default). Domain randomisation is on by default, as for `velocity`.
@@ -153,7 +155,7 @@ impl Default for ErrorScales {
 pub struct ImitationConfig {
     /// The clip file; empty means `$WB_MOTION_CLIP`, else vendor/motions/dog_pace.txt.
     pub clip_path: String,
-    /// Episode length in seconds (600 steps at 50 Hz).
+    /// Episode length in seconds (Peng's 600 steps at 30 Hz; 1000 at 50 Hz).
     pub episode_s: f64,
     pub actuation: ActuationConfig,
     #[serde(deserialize_with = "bool_or_table")]
@@ -177,7 +179,7 @@ impl Default for ImitationConfig {
     fn default() -> Self {
         Self {
             clip_path: String::new(),
-            episode_s: 12.0,
+            episode_s: 20.0,
             actuation: ActuationConfig { action_scale: 0.5, ..Default::default() },
             domain_randomization: DomainRandomization::default(),
             reward_weights: RewardWeights::default(),

@@ -154,7 +154,7 @@ fn a_rollout_logs_every_term_and_ends_on_drift() {
     // Standing still while the reference walks on at 0.9 m/s: without the cycle re-sync the
     // root drift passes 1 m after about 1.1 s; with it the reference restarts on the robot at
     // each cycle, so the drift stays near one cycle's stride (0.58 m) and the episode runs out.
-    for (sync, max_steps) in [(false, 80), (true, 600)] {
+    for (sync, max_steps) in [(false, 80), (true, 1000)] {
         let mut t = task(&format!("cycle_sync = {sync}"));
         let mut obs = vec![0f32; imitation::OBS_DIM];
         t.reset(Some(1), &mut obs);
@@ -259,6 +259,6 @@ fn a_bad_task_key_is_named() {
     assert!(err.contains("ref_state_init_prob"), "{err}");
     // Through the registry the task builds with its defaults, observation 45 + 4 × 19.
     let t = tasks::make("imitation").unwrap();
-    assert_eq!((t.spec().obs_dim(), t.spec().act_dim(), t.spec().max_episode_steps), (121, 12, 600));
+    assert_eq!((t.spec().obs_dim(), t.spec().act_dim(), t.spec().max_episode_steps), (121, 12, 1000));
     assert_eq!(tasks::registry::info("imitation").unwrap().family, "motion_imitation");
 }
