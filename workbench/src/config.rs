@@ -276,6 +276,14 @@ mod tests {
     }
 
     #[test]
+    fn imitation_takes_the_robotics_ppo_and_elu_actor() {
+        let cfg = TrainConfig::resolve(None, &["task=imitation".into()]).unwrap();
+        assert_eq!(cfg.ppo, PpoConfig::robotics());
+        assert_eq!(cfg.params.mlp.hidden, vec![512, 256, 128]);
+        assert_eq!(cfg.params.mlp.activation, methods::activation::Activation::Elu);
+    }
+
+    #[test]
     fn resolved_config_round_trips_through_toml() {
         let cfg = TrainConfig::default();
         assert_eq!(TrainConfig::from_toml(&cfg.to_toml(), "t").unwrap(), cfg);
