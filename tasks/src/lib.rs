@@ -7,6 +7,7 @@
 
 pub mod ant;
 pub mod handstand;
+pub mod imitation;
 pub mod mujoco_env;
 pub mod params;
 pub mod pendulum;

@@ -1,6 +1,7 @@
 //! Task names -> constructors (with each task's default configuration).
 
 use crate::ant::{Ant, AntConfig};
+use crate::imitation::Imitation;
 use crate::pendulum::{Pendulum, PendulumConfig};
 use crate::reacher::{Reacher, ReacherConfig};
 use crate::velocity::Velocity;
@@ -71,6 +72,15 @@ pub fn registry() -> &'static [TaskInfo] {
             paper_steps: 150_000_000,
             family: "handstand",
             make: |p| Ok(Box::new(crate::handstand::Handstand::from_params(p)?)),
+        },
+        TaskInfo {
+            name: "imitation",
+            summary: "Go1-class quadruped imitates the dog_pace clip retargeted from Laikago, with domain randomisation (MuJoCo)",
+            reference: "Peng et al. 2020 motion imitation (motion_imitation imitation_task.py), 50 Hz, no action filter",
+            // The paper: "Motion Imitation and Handstand task are trained for 150M timesteps".
+            paper_steps: 150_000_000,
+            family: "motion_imitation",
+            make: |p| Ok(Box::new(Imitation::from_params(p)?)),
         },
     ]
 }
