@@ -9,6 +9,10 @@
 //! - orientation 1.0 `(0.5·x_body·v_target + 0.5)²` and height 1.0 `exp(−(z* − min(z_imu, z*)))`,
 //!   dof_pos_limits −0.5 and the front legs' pose −0.1 `Σ(q − q_home)²`: Playground's;
 //! - lifted_feet_contact −0.1 per front foot on the floor: Playground's scale, on the right feet;
+//! - limb_contact −1.0 per thigh or calf on the floor (legged_gym's collision scale): Playground
+//!   ends the episode there instead. Without either, a policy at 1.6 M steps sat up on its
+//!   haunches (body near vertical, IMU at ~0.27 m), which pays 0.87 + 0.77 of the 2 per second
+//!   of a stand; with it sitting pays nothing after the clip;
 //! - the paper's regularisers, whose weights it does not publish: joint_change −1.0
 //!   `Σ(q_t − q_{t−1})²`, lin_vel −0.1 `‖v_xy‖²`, ang_vel −0.05 `‖ω‖²` (tasks.md's starting
 //!   point). At a 0.05 rad step of every joint the joint-change cost is 0.03 per second against
@@ -43,9 +47,10 @@ pub const TERMS: &[&str] = &[
     "joint_change",
     "lin_vel",
     "ang_vel",
+    "limb_contact",
     "termination",
 ];
-const N_TERMS: usize = 9;
+const N_TERMS: usize = 10;
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -58,6 +63,7 @@ pub struct RewardScales {
     pub joint_change: f64,
     pub lin_vel: f64,
     pub ang_vel: f64,
+    pub limb_contact: f64,
     pub termination: f64,
 }
 
@@ -72,6 +78,7 @@ impl Default for RewardScales {
             joint_change: -1.0,
             lin_vel: -0.1,
             ang_vel: -0.05,
+            limb_contact: -1.0,
             termination: 0.0,
         }
     }
@@ -88,6 +95,7 @@ impl RewardScales {
             self.joint_change,
             self.lin_vel,
             self.ang_vel,
+            self.limb_contact,
             self.termination,
         ]
     }
@@ -339,14 +347,15 @@ impl Handstand {
             squared_distance(&q, &self.ep.last_q),
             b.lin_vel[0].powi(2) + b.lin_vel[1].powi(2),
             b.ang_vel.iter().map(|w| w * w).sum(),
+            self.go1.ids.limb_contacts.iter().filter(|&&a| self.go1.contact(a)).count() as f64,
             (terminated && !truncated) as u8 as f64,
         ]
     }
 
     /// A fall: the trunk on the floor, or the robot on its back (body z below −0.25,
-    /// Playground's rule). Thigh and calf contacts are not falls: on all fours with exploring
-    /// actions the calves graze the floor every few steps, and ending those episodes left
-    /// 9-step episodes to learn from.
+    /// Playground's rule). Thigh and calf contacts are not falls but cost `limb_contact`: on all
+    /// fours with exploring actions the calves graze the floor every few steps, and ending those
+    /// episodes left 9-step episodes to learn from.
     fn fallen(&self) -> bool {
         self.go1.contact(self.go1.ids.trunk_contact) || self.go1.trunk_axis(2)[2] < -0.25
     }

@@ -45,6 +45,7 @@ fn the_hind_leg_stance_scores_full_orientation_and_height() {
     assert!((term(&raw, "height") - (-(0.53 - z)).exp()).abs() < 1e-12);
     assert_eq!(term(&raw, "lifted_feet_contact"), 0.0, "the front feet are in the air");
     assert_eq!(term(&raw, "pose"), 0.0, "front legs at home");
+    assert_eq!(term(&raw, "limb_contact"), 0.0, "only the rear feet touch");
     assert_eq!(term(&raw, "termination"), 0.0);
 }
 
@@ -58,6 +59,7 @@ fn on_all_fours_the_front_feet_pay_and_orientation_is_a_quarter() {
     }
     let raw = t.raw_terms(false, false);
     assert_eq!(term(&raw, "lifted_feet_contact"), 2.0);
+    assert_eq!(term(&raw, "limb_contact"), 0.0, "standing on its feet");
     assert!((term(&raw, "orientation") - 0.25).abs() < 0.05, "near-level body: {}", term(&raw, "orientation"));
     assert!(!t.standing());
     let m = t.episode_metrics();
@@ -120,4 +122,17 @@ fn bad_options_are_clear_errors() {
     p.options = "upright_start = 1.5".parse().unwrap();
     let err = Handstand::from_params(&p).err().unwrap().to_string();
     assert!(err.contains("task.upright_start"), "{err}");
+}
+
+#[test]
+fn limbs_on_the_floor_are_counted() {
+    let mut t = task("domain_randomization = false\nupright_start = 0.0\nreset_joint_noise = 0.0");
+    let mut obs = vec![0f32; handstand::OBS_DIM];
+    t.reset(Some(2), &mut obs);
+    // The trunk lowered to 8 cm: the folded legs' thighs and calves lie in the floor.
+    let mut qpos = t.physics().unwrap().qpos().to_vec();
+    qpos[2] = 0.08;
+    t.set_state(&qpos, &[0.0; 18]);
+    let raw = t.raw_terms(false, false);
+    assert!(term(&raw, "limb_contact") >= 4.0, "{}", term(&raw, "limb_contact"));
 }
