@@ -82,3 +82,27 @@ fn bad_deployments_are_clear_errors() {
         workbench::config::override_deploy(&DeployConfig::default(), &["task.x=1".into()]).unwrap_err().to_string();
     assert!(err.contains("deploy.<key>"), "{err}");
 }
+
+#[test]
+fn a_robot_sweep_cell_is_deployed_and_reported() {
+    let tmp = tempfile::tempdir().unwrap();
+    let overrides: Vec<String> = [
+        "task=\"velocity\"",
+        "task.episode_s=0.5",
+        "total_timesteps=1",
+        "eval_episodes=2",
+        "ppo.n_envs=2",
+        "deploy.duration_s=0.5",
+    ]
+    .map(String::from)
+    .to_vec();
+    let cfg = workbench::config::TrainConfig::resolve(None, &overrides).unwrap();
+    let cell = tmp.path().join("cells/velocity/vanilla/s0");
+    workbench::bench::train_cell(&cfg, &cell).unwrap();
+    let (cells, missing) = workbench::report::collect(tmp.path()).unwrap();
+    assert!(missing.is_empty(), "{missing:?}");
+    let deployed = cells[0].deploy.as_ref().expect("deploy.json beside eval.json");
+    assert_eq!(deployed.lengths, vec![25, 25], "0.5 s deployments at 50 Hz");
+    let report = workbench::report::build(&cells, vec![], &[], workbench::smoothness::Convention::Paper);
+    assert!(report.markdown().contains("velocity: deployment on held-out dynamics"));
+}

@@ -43,8 +43,18 @@ fn default_eval_episodes() -> usize {
 pub const PAPER_METHODS: [&str; 8] =
     ["vanilla", "caps", "l2c2", "local_sn", "liu_lipschitz", "lipsnet", "lipsnet_caps", "lipsnet_l2c2"];
 
+/// The quadruped tasks.
+pub const QUADRUPED_TASKS: [&str; 3] = ["velocity", "handstand", "imitation"];
+
+/// Steps per quadruped task in `robotics_quick`. On 2 cores Vanilla trains its [512, 256, 128]
+/// nets at ~2 k env steps/s and LipsNet+L2C2 at ~0.25 k (its Jacobian norm), so the six cells
+/// take about 3 · 250 k · (1/2000 + 1/250) s ≈ 56 min.
+pub const ROBOTICS_QUICK_STEPS: usize = 250_000;
+
 /// Named sweeps. `quick`: Pendulum, the eight methods, two seeds, the paper's 150k steps
-/// (about 5 minutes on 2 cores). `paper`: every registered task at the paper's budgets, 9 seeds.
+/// (about 5 minutes on 2 cores). `robotics_quick`: the quadruped tasks, Vanilla and
+/// LipsNet+L2C2, one seed, [`ROBOTICS_QUICK_STEPS`] each (about an hour on 2 cores), each cell
+/// deployed too. `paper`: every registered task at the paper's budgets, 9 seeds.
 pub fn preset(name: &str) -> Result<Sweep> {
     let methods = PAPER_METHODS.iter().map(|m| m.to_string()).collect();
     match name {
@@ -53,6 +63,14 @@ pub fn preset(name: &str) -> Result<Sweep> {
             tasks: vec!["pendulum".into()],
             seeds: vec![0, 1],
             budgets: BTreeMap::new(),
+            eval_episodes: 20,
+            set: Vec::new(),
+        }),
+        "robotics_quick" => Ok(Sweep {
+            methods: vec!["vanilla".into(), "lipsnet_l2c2".into()],
+            tasks: QUADRUPED_TASKS.map(String::from).to_vec(),
+            seeds: vec![0],
+            budgets: QUADRUPED_TASKS.iter().map(|t| (t.to_string(), ROBOTICS_QUICK_STEPS)).collect(),
             eval_episodes: 20,
             set: Vec::new(),
         }),
@@ -65,7 +83,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             eval_episodes: 1000,
             set: Vec::new(),
         }),
-        other => bail!("unknown sweep preset '{other}'; presets: quick, paper"),
+        other => bail!("unknown sweep preset '{other}'; presets: quick, robotics_quick, paper"),
     }
 }
 
@@ -321,6 +339,15 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
     let partial = final_dir.with_file_name(format!("{name}.partial-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&partial);
     crate::run::train(cfg, &partial, false)?;
+    // Robot cells are deployed on the held-out dynamics too, for the report's deployment table.
+    if tasks::registry::info(&cfg.task.name)?.family != "gymnasium" {
+        let loaded = crate::run::load(&partial)?;
+        let summary = crate::deploy::evaluate(&loaded.policy, &cfg.task, &cfg.deploy, cfg.seed, cfg.eval_episodes)?;
+        crate::run::write_atomic(
+            &partial.join(crate::run::DEPLOY),
+            serde_json::to_string_pretty(&summary)?.as_bytes(),
+        )?;
+    }
     if final_dir.exists() && !is_complete(final_dir) {
         std::fs::remove_dir_all(final_dir)?;
     }
@@ -479,5 +506,14 @@ mod tests {
         assert!(p.budget("ant") == 400_000 && p.budget("pendulum") == 150_000);
         assert_eq!(p.methods, PAPER_METHODS.map(String::from).to_vec());
         assert!(preset("fast").is_err());
+        let r = preset("robotics_quick").unwrap();
+        assert_eq!(r.tasks, QUADRUPED_TASKS.map(String::from).to_vec());
+        assert_eq!((r.methods.clone(), r.seeds.clone()), (vec!["vanilla".into(), "lipsnet_l2c2".into()], vec![0]));
+        assert!(QUADRUPED_TASKS.iter().all(|t| r.budget(t) == ROBOTICS_QUICK_STEPS));
+        assert!(QUADRUPED_TASKS.iter().all(|t| hosted.contains(t) && p.tasks.iter().any(|x| x == t)));
+        assert_eq!(
+            (p.budget("velocity"), p.budget("handstand"), p.budget("imitation")),
+            (300_000_000, 150_000_000, 150_000_000)
+        );
     }
 }

@@ -30,17 +30,21 @@ pub struct Episode {
 pub struct EvalSummary {
     pub task: String,
     pub episodes: usize,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub return_mean: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub return_std: f64,
     /// Sm on the seed paper's scale ([`Convention::Paper`]): mean and sd over episodes.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub sm_mean: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub sm_std: f64,
     /// Episodes that enter `sm_mean` (every episode of at least 2 steps, at its own length).
     pub sm_episodes: usize,
     /// Sm on the CAPS code's scale ([`Convention::Caps`]).
-    #[serde(default = "nan")]
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub sm_caps_mean: f64,
-    #[serde(default = "nan")]
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub sm_caps_std: f64,
     /// Episodes at least the median length, which enter `sm_caps_mean` (truncated to it).
     #[serde(default)]
@@ -49,13 +53,19 @@ pub struct EvalSummary {
     pub returns: Vec<f64>,
     pub lengths: Vec<usize>,
     /// Means over episodes of the task's own figures (velocity: `vx_error`, `fall`, ...);
-    /// NaN episode values (nothing to measure) are left out of a mean.
+    /// NaN episode values (nothing to measure) are left out of a mean, and a figure no episode
+    /// measured is left out.
     #[serde(default)]
     pub task_metrics: std::collections::BTreeMap<String, f64>,
 }
 
 fn nan() -> f64 {
     f64::NAN
+}
+
+/// JSON has no NaN: serde_json writes it as `null`, read back here as NaN.
+fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 impl EvalSummary {
@@ -184,7 +194,9 @@ pub fn summarize(task: &str, episodes: &[Episode], action: &tasks::BoxSpace) -> 
             .filter_map(|e| e.metrics.iter().find(|(n, _)| *n == name).map(|(_, v)| *v))
             .filter(|v| !v.is_nan())
             .collect();
-        task_metrics.insert(name.to_string(), mean_std(&values).0);
+        if !values.is_empty() {
+            task_metrics.insert(name.to_string(), mean_std(&values).0);
+        }
     }
     EvalSummary {
         task: task.to_string(),

@@ -171,7 +171,9 @@ enum Command {
     },
     /// Train a sweep of methods × tasks × seeds in parallel (crash-safe: rerun to resume), then report.
     Bench {
-        /// A named sweep: quick (Pendulum, 8 methods, 2 seeds) or paper (every task, paper budgets, 9 seeds).
+        /// A named sweep: quick (Pendulum, 8 methods, 2 seeds), robotics_quick (the quadruped tasks,
+        /// Vanilla and LipsNet+L2C2, 1 seed, ~1 h, each cell also deployed) or paper (every task,
+        /// paper budgets, 9 seeds; meant for --backend slurm).
         #[arg(long, conflicts_with = "sweep", required_unless_present = "sweep")]
         preset: Option<String>,
         /// A sweep file (TOML: methods, tasks, seeds, [budgets], eval_episodes, set).
