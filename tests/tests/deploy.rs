@@ -52,16 +52,18 @@ fn each_perturbation_alone_changes_the_rollout() {
 fn deploy_differs_from_eval_and_repeats_by_seed() {
     let p = policy();
     let cfg = DeployConfig::default();
-    let a = deploy::evaluate(&p, &velocity(), &cfg, 3, 4).unwrap();
-    let b = deploy::evaluate(&p, &velocity(), &cfg, 3, 4).unwrap();
-    assert_eq!(a, b, "same seed, same deployment");
-    let other = deploy::evaluate(&p, &velocity(), &cfg, 4, 4).unwrap();
+    let both = deploy::evaluate(&p, &velocity(), &cfg, 3, 4).unwrap();
+    assert_eq!(both, deploy::evaluate(&p, &velocity(), &cfg, 3, 4).unwrap(), "same seed, same deployment");
+    let (a, nominal) = (both.held_out, both.nominal);
+    assert_ne!(a.returns, nominal.returns, "held-out dynamics change the same episodes");
+    assert_eq!(nominal.lengths, vec![300; 4], "the baseline runs the same 6 s");
+    let other = deploy::evaluate(&p, &velocity(), &cfg, 4, 4).unwrap().held_out;
     assert_ne!(a.returns, other.returns, "another seed, other episodes");
     assert!(a.lengths.iter().all(|l| *l <= 300), "6-second trajectories: {:?}", a.lengths);
     let e = eval::evaluate(&p, &velocity(), 3, 4).unwrap();
     assert_ne!(a.returns, e.returns);
     // Even with no perturbation the deployment's episodes are not eval's (own seeds, 6 s).
-    let quiet = deploy::evaluate(&p, &velocity(), &DeployConfig::none(), 3, 4).unwrap();
+    let quiet = deploy::evaluate(&p, &velocity(), &DeployConfig::none(), 3, 4).unwrap().held_out;
     assert_ne!(quiet.returns, e.returns);
 }
 
@@ -102,7 +104,8 @@ fn a_robot_sweep_cell_is_deployed_and_reported() {
     let (cells, missing) = workbench::report::collect(tmp.path()).unwrap();
     assert!(missing.is_empty(), "{missing:?}");
     let deployed = cells[0].deploy.as_ref().expect("deploy.json beside eval.json");
-    assert_eq!(deployed.lengths, vec![25, 25], "0.5 s deployments at 50 Hz");
+    assert_eq!(deployed.held_out.lengths, vec![25, 25], "0.5 s deployments at 50 Hz");
+    assert_eq!(deployed.nominal.lengths, vec![25, 25], "and their baseline");
     let report = workbench::report::build(&cells, vec![], &[], workbench::smoothness::Convention::Paper);
     assert!(report.markdown().contains("velocity: deployment on held-out dynamics"));
 }

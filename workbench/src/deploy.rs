@@ -172,15 +172,40 @@ pub fn run(
     Ok((task, slots.into_iter().map(|e| e.expect("every episode has a latency")).collect()))
 }
 
-/// [`run`], summarised as `eval` summarises.
+/// A deployment and its simulation baseline. Sm on the paper's scale grows with the
+/// trajectory's length (about as √N: 2.75 over 6 s against 4.66 over 20 s for one velocity
+/// policy), so the gap is measured against the training dynamics over the same 6 s.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DeploySummary {
+    /// On the held-out dynamics; its keys are `eval --json`'s.
+    #[serde(flatten)]
+    pub held_out: EvalSummary,
+    /// The same seeds and length on the dynamics the policy trained on.
+    pub nominal: EvalSummary,
+}
+
+/// The trained task with only the episode length changed to the deployment's.
+pub fn nominal_task(trained: &TaskParams, cfg: &DeployConfig) -> TaskParams {
+    let mut task = trained.clone();
+    task.options.insert("episode_s".into(), toml::Value::Float(cfg.duration_s));
+    task
+}
+
+/// [`run`] and its nominal baseline, summarised as `eval` summarises.
 pub fn evaluate(
     policy: &Policy,
     trained: &TaskParams,
     cfg: &DeployConfig,
     seed: u64,
     episodes: usize,
-) -> Result<EvalSummary> {
+) -> Result<DeploySummary> {
     let (task, eps) = run(policy, trained, cfg, seed, episodes, false)?;
     let action = tasks::make_with(&task)?.spec().action.clone();
-    Ok(eval::summarize(&trained.name, &eps, &action))
+    let nominal = nominal_task(trained, cfg);
+    let episode_seeds: Vec<u64> = (0..episodes).map(|k| seeds::deploy_episode_seed(seed, k)).collect();
+    let baseline = eval::run_seeded(policy, &nominal, &episode_seeds, false)?;
+    Ok(DeploySummary {
+        held_out: eval::summarize(&trained.name, &eps, &action),
+        nominal: eval::summarize(&trained.name, &baseline, &action),
+    })
 }

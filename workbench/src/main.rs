@@ -91,8 +91,9 @@ enum Command {
         dir: PathBuf,
         #[arg(long, default_value_t = 20)]
         episodes: usize,
-        /// Print the summary as JSON (the keys of `eval --json`); it is also written to
-        /// `RUN/deploy.json`, where `report` finds it.
+        /// Print the summary as JSON (the keys of `eval --json`, plus `nominal`: the same seeds
+        /// and length on the training dynamics); it is also written to `RUN/deploy.json`, where
+        /// `report` finds it.
         #[arg(long)]
         json: bool,
         #[arg(long, value_enum, default_value_t = Convention::Paper)]
@@ -312,19 +313,22 @@ fn real_main() -> Result<()> {
             let loaded = run::load(&dir)?;
             let cfg = workbench::config::override_deploy(&loaded.config.deploy, &set)?;
             let (policy, trained, seed) = (&loaded.policy, &loaded.config.task, loaded.config.seed);
-            let summary = match open_inspector(&inspect, "workbench-deploy")? {
-                None => workbench::deploy::evaluate(policy, trained, &cfg, seed, episodes)?,
-                Some(mut ins) => {
-                    set_convention(&mut ins, sm_convention);
-                    let (task, eps) = workbench::deploy::run(policy, trained, &cfg, seed, episodes, true)?;
-                    log_recorded(&ins, &task, &eps)?
-                }
-            };
+            let mut summary = workbench::deploy::evaluate(policy, trained, &cfg, seed, episodes)?;
+            if let Some(mut ins) = open_inspector(&inspect, "workbench-deploy")? {
+                set_convention(&mut ins, sm_convention);
+                let (task, eps) = workbench::deploy::run(policy, trained, &cfg, seed, episodes, true)?;
+                summary.held_out = log_recorded(&ins, &task, &eps)?;
+            }
             // Beside eval.json, where `report` finds it.
             let path = dir.join(run::DEPLOY);
             run::write_atomic(&path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
-            print_summary(&summary, json, sm_convention);
-            if !json {
+            if json {
+                println!("{}", serde_json::to_string_pretty(&summary)?);
+            } else {
+                println!("held-out dynamics:");
+                print_summary(&summary.held_out, false, sm_convention);
+                println!("the training dynamics, same seeds and length:");
+                print_summary(&summary.nominal, false, sm_convention);
                 println!("written to {}", path.display());
             }
         }

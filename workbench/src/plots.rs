@@ -571,14 +571,19 @@ fn draw_deployment<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let legend =
-        vec![("eval".to_string(), RGBColor(60, 60, 60)), ("deploy (held-out)".to_string(), RGBColor(190, 190, 190))];
-    let title = format!("{task}: simulation (dark) and held-out dynamics (light); whiskers = ±1 sd");
+    let legend = vec![
+        ("sim, training dynamics".to_string(), RGBColor(60, 60, 60)),
+        ("deploy, held-out".to_string(), RGBColor(190, 190, 190)),
+    ];
+    let title = format!("{task}: 6 s trajectories in simulation (dark) and on held-out dynamics (light); ±1 sd");
     let area = frame(root, &title, &legend, theme)?;
     let (left, right) = area.split_horizontally(area.dim_in_pixel().0 / 2);
-    let pair = |ours: &Stat, deployed: &Option<Stat>| (ours.mean, ours.sd, deployed.as_ref().map(|d| (d.mean, d.sd)));
-    let returns: Vec<Paired> = rows.iter().map(|r| pair(&r.ret, &r.deploy_ret)).collect();
-    let sm: Vec<Paired> = rows.iter().map(|r| pair(&r.sm, &r.deploy_sm)).collect();
+    let pair = |sim: &Option<Stat>, deployed: &Option<Stat>| {
+        let (m, sd) = sim.as_ref().map_or((f64::NAN, f64::NAN), |s| (s.mean, s.sd));
+        (m, sd, deployed.as_ref().map(|d| (d.mean, d.sd)))
+    };
+    let returns: Vec<Paired> = rows.iter().map(|r| pair(&r.nominal_ret, &r.deploy_ret)).collect();
+    let sm: Vec<Paired> = rows.iter().map(|r| pair(&r.nominal_sm, &r.deploy_sm)).collect();
     paired_bars(&left, rows, &returns, "return", theme)?;
     paired_bars(&right, rows, &sm, "Sm (lower = smoother)", theme)?;
     Ok(())

@@ -8,6 +8,7 @@
 //! cell for the task and method, its mean ± sd stands beside ours, with the gap in the paper's
 //! sd and both Sm ratios to Vanilla.
 
+use crate::deploy::DeploySummary;
 use crate::eval::{EvalSummary, mean_std};
 use crate::paper::{self, PaperCell};
 use crate::run;
@@ -58,9 +59,12 @@ pub struct Row {
     pub paper: Option<PaperCell>,
     /// The paper's Sm over its Vanilla's.
     pub paper_sm_ratio: Option<f64>,
-    /// Return and Sm under `deploy` (held-out dynamics), over the seeds that have it.
+    /// Return and Sm under `deploy` (held-out dynamics), over the seeds that have it, and the
+    /// same seeds and length on the training dynamics.
     pub deploy_ret: Option<Stat>,
     pub deploy_sm: Option<Stat>,
+    pub nominal_ret: Option<Stat>,
+    pub nominal_sm: Option<Stat>,
 }
 
 impl Row {
@@ -107,7 +111,7 @@ pub struct CellResult {
     pub dir: PathBuf,
     pub eval: EvalSummary,
     /// `workbench deploy`'s summary, where the cell has one (`deploy.json`).
-    pub deploy: Option<EvalSummary>,
+    pub deploy: Option<DeploySummary>,
 }
 
 /// Every finished cell under `dir/cells/<task>/<method>/s<seed>`.
@@ -135,11 +139,11 @@ pub fn collect(dir: &Path) -> Result<(Vec<CellResult>, Vec<String>)> {
                     missing.push(label);
                     continue;
                 }
-                let read = |path: &Path| -> Result<EvalSummary> {
+                fn read<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
                     serde_json::from_str(&std::fs::read_to_string(path)?)
                         .with_context(|| format!("cannot parse {}", path.display()))
-                };
-                let eval = read(&eval_path)?;
+                }
+                let eval: EvalSummary = read(&eval_path)?;
                 let deploy_path = cell_dir.join(run::DEPLOY);
                 let deploy = if deploy_path.exists() { Some(read(&deploy_path)?) } else { None };
                 found.push(CellResult {
@@ -170,13 +174,15 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
     let mut rows: Vec<Row> = groups
         .into_iter()
         .map(|((task, method), cs)| {
-            let deployed: Vec<&EvalSummary> = cs.iter().filter_map(|c| c.deploy.as_ref()).collect();
-            let deploy_stat = |f: &dyn Fn(&EvalSummary) -> f64| {
+            let deployed: Vec<&DeploySummary> = cs.iter().filter_map(|c| c.deploy.as_ref()).collect();
+            let deploy_stat = |f: &dyn Fn(&DeploySummary) -> f64| {
                 (!deployed.is_empty()).then(|| Stat::of(&deployed.iter().map(|d| f(d)).collect::<Vec<_>>(), 2000))
             };
             Row {
-                deploy_ret: deploy_stat(&|d| d.return_mean),
-                deploy_sm: deploy_stat(&|d| d.sm(convention).0),
+                deploy_ret: deploy_stat(&|d| d.held_out.return_mean),
+                deploy_sm: deploy_stat(&|d| d.held_out.sm(convention).0),
+                nominal_ret: deploy_stat(&|d| d.nominal.return_mean),
+                nominal_sm: deploy_stat(&|d| d.nominal.sm(convention).0),
                 seeds: cs.iter().map(|c| c.seed).collect(),
                 ret: Stat::of(&cs.iter().map(|c| c.eval.return_mean).collect::<Vec<_>>(), 2000),
                 sm: Stat::of(&cs.iter().map(|c| c.eval.sm(convention).0).collect::<Vec<_>>(), 2000),
@@ -262,21 +268,25 @@ impl Report {
                 (digits_for(rows.iter().map(|r| r.ret.mean)), digits_for(rows.iter().map(|r| r.sm.mean)) + 1);
             let _ = write!(
                 md,
-                "\n## {task}: deployment on held-out dynamics\n\n`workbench deploy` (latency, motor speed limit, stronger sensor noise, friction and mass beyond training, a push; 6 s trajectories). Mean ± sd over the seeds deployed.\n\n| method | seeds | eval return | deploy return | eval Sm | deploy Sm | deploy Sm / eval Sm |\n|---|---|---|---|---|---|---|\n"
+                "\n## {task}: deployment on held-out dynamics\n\n`workbench deploy` (latency, motor speed limit, stronger sensor noise, friction and mass beyond training, a push), against the same seeds and trajectory length on the training dynamics (*sim*): Sm on the paper's scale grows with length, so the 6 s trajectories are not compared with full evaluation episodes. Mean ± sd over the seeds deployed.\n\n| method | seeds | sim return | deploy return | sim Sm | deploy Sm | deploy Sm / sim Sm |\n|---|---|---|---|---|---|---|\n"
             );
             for r in rows {
-                let (Some(dret), Some(dsm)) = (&r.deploy_ret, &r.deploy_sm) else { continue };
+                let (Some(dret), Some(dsm), Some(nret), Some(nsm)) =
+                    (&r.deploy_ret, &r.deploy_sm, &r.nominal_ret, &r.nominal_sm)
+                else {
+                    continue;
+                };
                 let pm = |s: &Stat, d: usize| format!("{:.d$} ± {:.d$}", s.mean, s.sd);
                 let _ = writeln!(
                     md,
                     "| {} | {} | {} | {} | {} | {} | {:.2} |",
                     r.method,
                     dsm.n,
-                    pm(&r.ret, dr),
+                    pm(nret, dr),
                     pm(dret, dr),
-                    pm(&r.sm, ds),
+                    pm(nsm, ds),
                     pm(dsm, ds),
-                    dsm.mean / r.sm.mean
+                    dsm.mean / nsm.mean
                 );
             }
         }
@@ -479,9 +489,11 @@ mod tests {
     #[test]
     fn deployments_get_their_own_table_beside_the_evaluation() {
         let deployed = |c: CellResult, ret: f64, sm: f64| {
-            let mut d = c.eval.clone();
-            (d.return_mean, d.sm_mean) = (ret, sm);
-            CellResult { deploy: Some(d), ..c }
+            let mut held_out = c.eval.clone();
+            (held_out.return_mean, held_out.sm_mean) = (ret, sm);
+            let mut nominal = c.eval.clone();
+            (nominal.return_mean, nominal.sm_mean) = (c.eval.return_mean - 1.0, c.eval.sm_mean / 2.0);
+            CellResult { deploy: Some(crate::deploy::DeploySummary { held_out, nominal }), ..c }
         };
         let cells = vec![
             deployed(result("velocity", "vanilla", 0, 10.0, 2.0), 6.0, 3.0),
@@ -495,7 +507,7 @@ mod tests {
         let md = r.markdown();
         assert!(md.contains("deployment on held-out dynamics"), "{md}");
         assert!(
-            md.contains("| vanilla | 2 | 11.00 ± 1.00 | 7.00 ± 1.00 | 2.0000 ± 0.0000 | 3.0000 ± 0.0000 | 1.50 |"),
+            md.contains("| vanilla | 2 | 10.00 ± 1.00 | 7.00 ± 1.00 | 1.0000 ± 0.0000 | 3.0000 ± 0.0000 | 3.00 |"),
             "{md}"
         );
         let section = md.split("deployment on held-out dynamics").nth(1).unwrap().split("## Against").next().unwrap();
