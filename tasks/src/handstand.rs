@@ -431,26 +431,19 @@ impl Task for Handstand {
     }
 
     fn randomization(&self) -> Vec<(String, f64)> {
-        if self.cfg.domain_randomization.enabled { self.go1.robot.draw_named() } else { Vec::new() }
+        self.go1.randomization()
     }
 
     fn save_state(&self) -> TaskState {
-        let mut s = self.go1.robot.sim.save_state();
-        s.extra = self.go1.robot.save_extra();
-        s.extra.extend(self.ep.flat());
-        s.extra.extend(self.terms);
-        s
+        self.go1.save_state(self.ep.flat().into_iter().chain(self.terms))
     }
 
     fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
-        let rest = self.go1.robot.load_extra(&s.extra, NAME)?;
-        let bad = || TaskError::State { task: NAME, reason: format!("{} extra values do not fit", s.extra.len()) };
-        if rest.len() != Episode::LEN + N_TERMS {
-            return Err(bad());
-        }
-        self.ep = Episode::from_flat(&rest[..Episode::LEN]).ok_or_else(bad)?;
+        let rest = self.go1.load_state(s, NAME, Episode::LEN + N_TERMS)?;
+        let bad = TaskError::State { task: NAME, reason: "the episode state does not parse".into() };
+        self.ep = Episode::from_flat(&rest[..Episode::LEN]).ok_or(bad)?;
         self.terms.copy_from_slice(&rest[Episode::LEN..]);
-        self.go1.robot.sim.load_state(s, NAME)
+        Ok(())
     }
 
     fn simulate(&mut self, action: &[f32]) {

@@ -2,9 +2,9 @@
 //! named sensors, the base state from the IMU, floor contacts, soft joint limits, the noisy
 //! proprioceptive observation, and placing the robot just above the floor at reset.
 
-use crate::TaskError;
 use crate::mujoco_env::{object_id, sensor_adr, shared_model};
 use crate::robot::{ActuationConfig, DomainRandomization, Robot, uniform_noise};
+use crate::{TaskError, TaskState};
 use mujoco_rs::prelude::*;
 
 pub const LEGS: [&str; 4] = ["FR", "FL", "RR", "RL"];
@@ -155,6 +155,35 @@ impl Quadruped {
         self.robot.sim.set_state(&qpos, qvel);
         self.robot.restart();
         self.robot.sim.limit.restart();
+    }
+
+    /// This episode's dynamics draw, for the run's record (none with DR off).
+    pub fn randomization(&self) -> Vec<(String, f64)> {
+        if self.robot.dr.enabled { self.robot.draw_named() } else { Vec::new() }
+    }
+
+    /// The saved state: the simulator's, with the robot layer's extras and then the task's.
+    pub fn save_state(&self, task_extra: impl IntoIterator<Item = f64>) -> TaskState {
+        let mut s = self.robot.sim.save_state();
+        s.extra = self.robot.save_extra();
+        s.extra.extend(task_extra);
+        s
+    }
+
+    /// Restore [`Quadruped::save_state`]: the robot layer and the simulator; returns the
+    /// task's extra values, which must number `task_len`.
+    pub fn load_state<'a>(
+        &mut self,
+        s: &'a TaskState,
+        task: &'static str,
+        task_len: usize,
+    ) -> Result<&'a [f64], TaskError> {
+        let rest = self.robot.load_extra(&s.extra, task)?;
+        if rest.len() != task_len {
+            return Err(TaskError::State { task, reason: format!("{} extra values do not fit", s.extra.len()) });
+        }
+        self.robot.sim.load_state(s, task)?;
+        Ok(rest)
     }
 
     /// legged_gym's proprioception with the DR's uniform sensor noise, in raw units before the
