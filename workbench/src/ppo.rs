@@ -131,14 +131,14 @@ pub enum AdvantageNorm {
     Batch,
 }
 
-/// rsl_rl's adaptive-KL bounds and factor (rsl_rl/algorithms/ppo.py).
-/// Envs per block in a rollout: each block runs the actor and critic on its rows and then
-/// steps, on one env worker, so the networks' forward spreads over the cores with the physics.
+/// Envs per block in a rollout: each block runs the actor and critic on its rows on an env
+/// worker (then the physics is spread env by env), so the networks' forward uses every core.
 /// A constant, not the thread count, so that the numbers do not depend on the cores. Below 32
 /// rows candle's per-op cost shows: one core stepped the velocity rollout 1.2x slower at 16 and
 /// 2x slower at 4 (`perf`, 64 and 128 envs).
 pub const ROLLOUT_BLOCK: usize = 32;
 
+/// rsl_rl's adaptive-KL bounds and factor (rsl_rl/algorithms/ppo.py).
 pub const ADAPTIVE_LR_MIN: f64 = 1e-5;
 pub const ADAPTIVE_LR_MAX: f64 = 1e-2;
 pub const ADAPTIVE_LR_FACTOR: f64 = 1.5;
@@ -518,6 +518,15 @@ struct CheckpointState {
     learning_rate_bits: Option<u64>,
 }
 
+/// What one block of envs' policy forward gives back in a rollout step.
+#[derive(Default)]
+struct BlockOutput {
+    mean: Vec<f32>,
+    /// `mean + std · z`, before clipping to the action bounds.
+    actions: Vec<f32>,
+    values: Vec<f32>,
+}
+
 /// Files of a checkpoint directory.
 pub const CHECKPOINT_POLICY: &str = "policy.safetensors";
 pub const CHECKPOINT_STATE: &str = "state.json";
@@ -598,10 +607,10 @@ impl Trainer {
             };
             // One noise stream for the whole step, env after env, drawn before the workers start.
             let noise: Vec<f32> = (0..n_envs * act_dim).map(|_| StandardNormal.sample(&mut self.rng)).collect();
-            // Each block of envs runs the actor and the critic on its own rows, then steps, on
-            // the env workers: the networks' forward spreads over the cores with the physics.
+            // Each block of envs runs the actor and the critic on its own rows on the env
+            // workers; a block's means, sampled actions and values come back through its slot.
             let blocks = n_envs.div_ceil(ROLLOUT_BLOCK);
-            let outputs: Vec<Mutex<(Vec<f32>, Vec<f32>)>> = (0..blocks).map(|_| Mutex::default()).collect();
+            let outputs: Vec<Mutex<BlockOutput>> = (0..blocks).map(|_| Mutex::default()).collect();
             let policy = &self.policy;
             let act = |first: usize, rows: &mut [f32]| -> Result<()> {
                 let count = rows.len() / act_dim;
@@ -615,31 +624,28 @@ impl Trainer {
                     }
                 };
                 let values: Vec<f32> = policy.value(&critic_input, false)?.to_vec1()?;
-                for (r, row) in rows.chunks_mut(act_dim).enumerate() {
-                    for (j, a) in row.iter_mut().enumerate() {
-                        *a = mean[r * act_dim + j] + std[j] * noise[(first + r) * act_dim + j];
-                    }
+                let z = &noise[first * act_dim..(first + count) * act_dim];
+                let actions: Vec<f32> =
+                    mean.iter().zip(z).enumerate().map(|(i, (m, z))| m + std[i % act_dim] * z).collect();
+                rows.copy_from_slice(&actions);
+                for row in rows.chunks_mut(act_dim) {
                     spec.action.clip(row);
                 }
-                *outputs[first / ROLLOUT_BLOCK].lock().expect("a rollout worker panicked") = (mean, values);
+                *outputs[first / ROLLOUT_BLOCK].lock().expect("a rollout worker panicked") =
+                    BlockOutput { mean, actions, values };
                 Ok(())
             };
             self.env.act_and_step(ROLLOUT_BLOCK, &mut clipped, act, &mut step_out)?;
             let mut values = Vec::with_capacity(n_envs);
             for out in outputs {
-                let (mean, v) = out.into_inner().expect("a rollout worker panicked");
-                ro.means.extend_from_slice(&mean);
-                values.extend_from_slice(&v);
+                let out = out.into_inner().expect("a rollout worker panicked");
+                ro.means.extend_from_slice(&out.mean);
+                ro.actions.extend_from_slice(&out.actions);
+                values.extend_from_slice(&out.values);
             }
             ro.obs.extend_from_slice(&net_obs);
-            let means = &ro.means[ro.means.len() - n_envs * act_dim..];
-            for e in 0..n_envs {
-                let mut sq = 0f64;
-                for j in 0..act_dim {
-                    let z = noise[e * act_dim + j];
-                    sq += (z as f64).powi(2);
-                    ro.actions.push(means[e * act_dim + j] + std[j] * z);
-                }
+            for z in noise.chunks(act_dim) {
+                let sq: f64 = z.iter().map(|z| (*z as f64).powi(2)).sum();
                 ro.log_probs.push((-0.5 * sq - logp_const) as f32);
             }
             // Bootstrap time-limit truncations with V(final obs), as SB3 does.
