@@ -6,8 +6,12 @@
 //! tasks.md §2.4.
 //!
 //! Weights (`[task.reward_scales]`), each × ctrl_dt, the per-step sum clipped at zero:
-//! - orientation 1.0 `(0.5·x_body·v_target + 0.5)²` and height 1.0 `exp(−(z* − min(z_imu, z*)))`,
-//!   dof_pos_limits −0.5 and the front legs' pose −0.1 `Σ(q − q_home)²`: Playground's;
+//! - orientation 1.0 `(0.5·x_body·v_target + 0.5)²`, dof_pos_limits −0.5 and the front legs'
+//!   pose −0.1 `Σ(q − q_home)²`: Playground's;
+//! - height 1.0 `exp(−(z* − min(z_imu, z*))/σ)` with σ = 0.1 m, where Playground has σ = 1: with
+//!   σ = 1 standing on all fours already earns 77 % of the height term, and a 3 M-step run
+//!   settled there, on three legs, pitched, for 1.5 of the 2 reward units per second. With
+//!   σ = 0.1 all fours earn 8 % and the stance (IMU 0.45–0.53 m) 45–100 %;
 //! - lifted_feet_contact −0.1 per front foot on the floor: Playground's scale, on the right feet;
 //! - limb_contact −1.0 per thigh or calf on the floor (legged_gym's collision scale): Playground
 //!   ends the episode there instead. Without either, a policy at 1.6 M steps sat up on its
@@ -18,9 +22,11 @@
 //!   point). At a 0.05 rad step of every joint the joint-change cost is 0.03 per second against
 //!   up to 2 for standing, so it shapes the motion without forbidding the rise.
 //!
-//! Control as the other Go1 tasks: absolute targets `q_home + s·a` through the shared robot layer
+//! Control as the other Go1 tasks: absolute targets `q_centre + s·a` through the shared robot layer
 //! (not Playground's relative `ctrl + 0.3·a`, whose action is a target *velocity* and so would
-//! give Sm another meaning), with s = 0.5 as the rise needs the rear hips ~1.6 rad from home.
+//! give Sm another meaning), with s = 0.5. The centre is the hind-leg stance ([`ActionCentre`]):
+//! the rear hips turned by π/2 from home, so that a zero action holds the pose the task asks
+//! for; centred on home, holding it needs `a ≈ 3` on both rear hips.
 //! Episodes start on all fours, or with probability `upright_start` already on the hind legs
 //! (a curriculum for a 2-core budget: balancing is learnt from those, rising from the others).
 //! Evaluate with `--set task.upright_start=0` to measure the rise as well.
@@ -131,6 +137,10 @@ pub struct HandstandConfig {
     pub reward_scales: RewardScales,
     /// IMU height the height term pays up to (Playground Footstand 0.53).
     pub target_height: f64,
+    /// Width of the height kernel `exp(−(z* − min(z, z*))/σ)`, m (Playground's is 1).
+    pub height_sigma: f64,
+    /// The pose the action is an offset from.
+    pub action_centre: ActionCentre,
     /// The target body-axis direction is drawn per episode within this cone about vertical
     /// (0 = always vertical).
     pub target_cone_deg: f64,
@@ -150,6 +160,8 @@ impl Default for HandstandConfig {
             domain_randomization: DomainRandomization::default(),
             reward_scales: RewardScales::default(),
             target_height: 0.53,
+            height_sigma: 0.1,
+            action_centre: ActionCentre::Stance,
             target_cone_deg: 0.0,
             soft_dof_pos_limit: 0.9,
             upright_start: 0.5,
@@ -157,6 +169,18 @@ impl Default for HandstandConfig {
             success: SuccessConfig::default(),
         }
     }
+}
+
+/// What `q* = centre + s·a` is centred on.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionCentre {
+    /// The home pose on all fours (the other Go1 tasks').
+    Home,
+    /// The hind-leg stance: the rear hips turned by [`UPRIGHT_HIP_TURN`], the rest at home. A
+    /// zero action then holds the stance the task asks for; from home the rear hips need
+    /// `a ≈ π/2 / s ≈ 3` (3 σ of the initial policy), which 3 M steps never learnt to hold.
+    Stance,
 }
 
 /// The rear hips' turn from home that points the hind legs along the body's −x: with the trunk
@@ -230,9 +254,9 @@ pub fn orientation(axis: [f64; 3], target: [f64; 3]) -> f64 {
     (0.5 * dot + 0.5).powi(2)
 }
 
-/// `exp(−(z* − min(z, z*)))`: 1 at or above the target height.
-pub fn height(z: f64, target: f64) -> f64 {
-    (-(target - z.min(target))).exp()
+/// `exp(−(z* − min(z, z*))/σ)`: 1 at or above the target height.
+pub fn height(z: f64, target: f64, sigma: f64) -> f64 {
+    (-(target - z.min(target)) / sigma).exp()
 }
 
 /// `Σ(q − q_ref)²`.
@@ -250,6 +274,9 @@ impl Handstand {
         if !(0.0..=1.0).contains(&cfg.upright_start) {
             return Err(config(format!("task.upright_start = {} must be a probability in [0, 1]", cfg.upright_start)));
         }
+        if !(cfg.height_sigma > 0.0 && cfg.height_sigma.is_finite()) {
+            return Err(config(format!("task.height_sigma = {} must be a positive length in m", cfg.height_sigma)));
+        }
         if !(0.0..90.0).contains(&cfg.target_cone_deg) {
             return Err(config(format!("task.target_cone_deg = {} must be in [0, 90)", cfg.target_cone_deg)));
         }
@@ -260,6 +287,12 @@ impl Handstand {
             steps,
             cfg.soft_dof_pos_limit,
         )?;
+        let mut go1 = go1;
+        if cfg.action_centre == ActionCentre::Stance {
+            for leg in [2, 3] {
+                go1.robot.action_centre[3 * leg + 1] += UPRIGHT_HIP_TURN;
+            }
+        }
         let spec = TaskSpec {
             name: NAME,
             observation: BoxSpace::symmetric(OBS_DIM, f32::INFINITY),
@@ -340,7 +373,7 @@ impl Handstand {
         let home = &self.go1.robot.default_pose;
         [
             orientation(self.go1.trunk_axis(0), self.ep.target),
-            height(self.go1.imu_height(), self.cfg.target_height),
+            height(self.go1.imu_height(), self.cfg.target_height, self.cfg.height_sigma),
             (feet[0] as u8 + feet[1] as u8) as f64,
             dof_pos_limits(&q, &self.go1.soft_limits),
             squared_distance(&q[..6], &home[..6]),

@@ -174,6 +174,20 @@ pub struct ImitationConfig {
     pub max_root_angle: f64,
     /// Retargeting length scale, Go1 / Laikago leg length (0.426 / 0.504).
     pub retarget_scale: f64,
+    /// What the action is an offset from.
+    pub action: ActionMode,
+}
+
+/// The pose `q* = centre + s·a` is centred on.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionMode {
+    /// The default (home) pose: Peng et al.'s `LaikagoPoseOffsetGenerator`.
+    PoseOffset,
+    /// The reference pose at the end of the step: a zero action tracks the clip, and the policy
+    /// learns the corrections that keep the robot on it (tasks.md §2.5's easier variant). Sm
+    /// then measures the corrections, not the clip's own joint motion.
+    Residual,
 }
 
 impl Default for ImitationConfig {
@@ -191,6 +205,7 @@ impl Default for ImitationConfig {
             max_root_drift: 1.0,
             max_root_angle: 0.5 * PI,
             retarget_scale: 0.845,
+            action: ActionMode::PoseOffset,
         }
     }
 }
@@ -667,6 +682,15 @@ pub struct Imitation {
 }
 
 impl Imitation {
+    /// One control step of the robot, the action centred per [`ActionMode`].
+    fn actuate(&mut self, action: &[f32]) {
+        if self.cfg.action == ActionMode::Residual {
+            let (next, _) = self.motion.at(self.time() + self.cfg.actuation.ctrl_dt);
+            self.go1.robot.action_centre.copy_from_slice(&next.joints);
+        }
+        self.go1.robot.apply(action);
+    }
+
     pub fn new(cfg: ImitationConfig) -> Result<Self, TaskError> {
         let steps = (cfg.episode_s / cfg.actuation.ctrl_dt).round() as usize;
         if steps == 0 {
@@ -916,7 +940,7 @@ impl Task for Imitation {
     }
 
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> StepResult {
-        self.go1.robot.apply(action);
+        self.actuate(action);
         let truncated = self.go1.robot.sim.limit.tick();
         let t = self.time();
         let phase = self.motion.phase(t);
@@ -967,7 +991,7 @@ impl Task for Imitation {
     }
 
     fn simulate(&mut self, action: &[f32]) {
-        self.go1.robot.apply(action);
+        self.actuate(action);
     }
 
     fn physics(&self) -> Option<&Physics> {

@@ -274,6 +274,9 @@ pub struct Robot {
     pub qpos_adr: Vec<usize>,
     pub dof_adr: Vec<usize>,
     pub default_pose: Vec<f64>,
+    /// The pose the action is an offset from, `q* = centre + s·a`: the default pose unless a
+    /// task moves it (handstand's hind-leg stance; imitation's reference in `residual` mode).
+    pub action_centre: Vec<f64>,
     pub torque_limit: Vec<f64>,
     /// Nominal floor friction and the floor geom.
     floor: usize,
@@ -323,6 +326,7 @@ impl Robot {
             qpos_adr,
             dof_adr,
             target: default_pose.clone(),
+            action_centre: default_pose.clone(),
             default_pose,
             torque_limit,
             floor,
@@ -393,11 +397,11 @@ impl Robot {
         for p in &mut self.pending {
             p.fill(0.0);
         }
-        self.target.copy_from_slice(&self.default_pose);
+        self.target.copy_from_slice(&self.action_centre);
         self.torques.fill(0.0);
     }
 
-    /// One policy step: action noise, latency, the target `q0 + s·a`, then per substep the
+    /// One policy step: action noise, latency, the target `centre + s·a`, then per substep the
     /// clamped PD torque and `mj_step`.
     pub fn apply(&mut self, action: &[f32]) {
         let mut a: Vec<f32> = action.to_vec();
@@ -412,7 +416,7 @@ impl Robot {
             a = self.pending.remove(0);
         }
         for (j, t) in self.target.iter_mut().enumerate() {
-            *t = self.default_pose[j] + self.actuation.action_scale * a[j] as f64;
+            *t = self.action_centre[j] + self.actuation.action_scale * a[j] as f64;
         }
         if self.draw.push != [0.0; 2] && self.sim.limit.elapsed == self.draw.push_step {
             // The free joint's first two velocities are the root's world-frame x and y.

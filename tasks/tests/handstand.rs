@@ -21,8 +21,9 @@ fn reward_kernels_match_hand_values() {
     assert_eq!(handstand::orientation(up, up), 1.0);
     assert_eq!(handstand::orientation([0.0, 0.0, -1.0], up), 0.0);
     assert!((handstand::orientation([1.0, 0.0, 0.0], up) - 0.25).abs() < 1e-12);
-    assert_eq!(handstand::height(0.6, 0.53), 1.0);
-    assert!((handstand::height(0.43, 0.53) - (-0.1f64).exp()).abs() < 1e-12);
+    assert_eq!(handstand::height(0.6, 0.53, 0.1), 1.0);
+    assert!((handstand::height(0.43, 0.53, 0.1) - (-1.0f64).exp()).abs() < 1e-12);
+    assert!((handstand::height(0.43, 0.53, 1.0) - (-0.1f64).exp()).abs() < 1e-12);
     assert!((handstand::squared_distance(&[1.0, 2.0], &[0.5, 2.0]) - 0.25).abs() < 1e-12);
 }
 
@@ -42,7 +43,7 @@ fn the_hind_leg_stance_scores_full_orientation_and_height() {
     assert!(t.standing(), "the stance meets the stand metric");
     let raw = t.raw_terms(false, false);
     assert!((term(&raw, "orientation") - 1.0).abs() < 1e-9);
-    assert!((term(&raw, "height") - (-(0.53 - z)).exp()).abs() < 1e-12);
+    assert!((term(&raw, "height") - (-(0.53 - z) / 0.1).exp()).abs() < 1e-12);
     assert_eq!(term(&raw, "lifted_feet_contact"), 0.0, "the front feet are in the air");
     assert_eq!(term(&raw, "pose"), 0.0, "front legs at home");
     assert_eq!(term(&raw, "limb_contact"), 0.0, "only the rear feet touch");
@@ -51,7 +52,8 @@ fn the_hind_leg_stance_scores_full_orientation_and_height() {
 
 #[test]
 fn on_all_fours_the_front_feet_pay_and_orientation_is_a_quarter() {
-    let mut t = task("domain_randomization = false\nupright_start = 0.0\nreset_joint_noise = 0.0");
+    let mut t =
+        task("domain_randomization = false\nupright_start = 0.0\nreset_joint_noise = 0.0\naction_centre = \"home\"");
     let mut obs = vec![0f32; handstand::OBS_DIM];
     t.reset(Some(1), &mut obs);
     for _ in 0..50 {
@@ -64,6 +66,33 @@ fn on_all_fours_the_front_feet_pay_and_orientation_is_a_quarter() {
     assert!(!t.standing());
     let m = t.episode_metrics();
     assert_eq!(m.iter().find(|(k, _)| *k == "success").unwrap().1, 0.0);
+}
+
+/// The return of a zero action over 2 s (or until the episode ends) from the hind-leg stance.
+fn zero_action_return(centre: &str) -> f64 {
+    let mut t = task(&format!(
+        "domain_randomization = false\nupright_start = 1.0\nreset_joint_noise = 0.0\naction_centre = \"{centre}\""
+    ));
+    let mut obs = vec![0f32; handstand::OBS_DIM];
+    t.reset(Some(2), &mut obs);
+    let mut total = 0.0;
+    for _ in 0..100 {
+        let r = t.step(&[0.0; 12], &mut obs);
+        total += r.reward;
+        if r.terminated {
+            break;
+        }
+    }
+    total
+}
+
+#[test]
+fn the_stance_centre_makes_a_zero_action_hold_the_stance() {
+    let (stance, home) = (zero_action_return("stance"), zero_action_return("home"));
+    // Centred on home, the rear hips swing back under the trunk and it falls on its limbs
+    // (every step's reward clipped to 0); centred on the stance, the unbalanced pose stands
+    // for most of a second before it tips.
+    assert!(stance > 0.5 && stance > 4.0 * home, "stance {stance}, home {home}");
 }
 
 #[test]
@@ -122,6 +151,12 @@ fn bad_options_are_clear_errors() {
     p.options = "upright_start = 1.5".parse().unwrap();
     let err = Handstand::from_params(&p).err().unwrap().to_string();
     assert!(err.contains("task.upright_start"), "{err}");
+    p.options = "height_sigma = 0.0".parse().unwrap();
+    let err = Handstand::from_params(&p).err().unwrap().to_string();
+    assert!(err.contains("task.height_sigma"), "{err}");
+    p.options = "action_centre = \"sky\"".parse().unwrap();
+    let err = Handstand::from_params(&p).err().unwrap().to_string();
+    assert!(err.contains("action_centre") && err.contains("stance"), "{err}");
 }
 
 #[test]

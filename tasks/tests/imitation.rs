@@ -262,3 +262,22 @@ fn a_bad_task_key_is_named() {
     assert_eq!((t.spec().obs_dim(), t.spec().act_dim(), t.spec().max_episode_steps), (121, 12, 1000));
     assert_eq!(tasks::registry::info("imitation").unwrap().family, "motion_imitation");
 }
+
+/// The mean per-step reward of a zero action over the first 25 steps from the reference.
+fn zero_action_reward(mode: &str) -> f64 {
+    let mut t = task(&format!("domain_randomization = false\nref_state_init_prob = 1.0\naction = \"{mode}\""));
+    let mut obs = vec![0f32; imitation::OBS_DIM];
+    t.reset(Some(3), &mut obs);
+    let rewards: Vec<f64> = (0..25).map(|_| t.step(&[0.0; 12], &mut obs).reward).collect();
+    rewards.iter().sum::<f64>() / rewards.len() as f64
+}
+
+#[test]
+fn in_residual_mode_a_zero_action_follows_the_clip() {
+    let (residual, offset) = (zero_action_reward("residual"), zero_action_reward("pose_offset"));
+    // Centred on the reference the PD tracks the clip open-loop for a moment; centred on home
+    // the legs snap back to the standing pose, far from it.
+    assert!(residual > 0.3 && residual > 2.0 * offset, "residual {residual}, pose offset {offset}");
+    let err = Imitation::from_params(&params("action = \"mirror\"")).err().unwrap().to_string();
+    assert!(err.contains("residual"), "{err}");
+}
