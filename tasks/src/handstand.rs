@@ -17,10 +17,12 @@
 //!   ends the episode there instead. Without either, a policy at 1.6 M steps sat up on its
 //!   haunches (body near vertical, IMU at ~0.27 m), which pays 0.87 + 0.77 of the 2 per second
 //!   of a stand; with it sitting pays nothing after the clip;
-//! - the paper's regularisers, whose weights it does not publish: joint_change −1.0
-//!   `Σ(q_t − q_{t−1})²`, lin_vel −0.1 `‖v_xy‖²`, ang_vel −0.05 `‖ω‖²` (tasks.md's starting
-//!   point). At a 0.05 rad step of every joint the joint-change cost is 0.03 per second against
-//!   up to 2 for standing, so it shapes the motion without forbidding the rise.
+//! - the paper's regularisers, whose weights it does not publish: joint_change −0.2
+//!   `Σ(q_t − q_{t−1})²`, lin_vel −0.02 `‖v_xy‖²`, ang_vel −0.01 `‖ω‖²`, a fifth of tasks.md's
+//!   starting point (1.0, 0.1, 0.05). At those, the initial policy's tumbling from the stance
+//!   (‖ω‖² ≈ 65, Σ Δq² ≈ 1 per step) costs 4.5 per second against ~0.7 earned, so the clipped
+//!   reward was zero on nearly every step and 160 k steps learnt nothing. A rise at 3 rad/s
+//!   still costs 0.09 per second of the 2 a stand earns.
 //!
 //! Control as the other Go1 tasks: absolute targets `q_centre + s·a` through the shared robot layer
 //! (not Playground's relative `ctrl + 0.3·a`, whose action is a target *velocity* and so would
@@ -81,9 +83,9 @@ impl Default for RewardScales {
             lifted_feet_contact: -0.1,
             dof_pos_limits: -0.5,
             pose: -0.1,
-            joint_change: -1.0,
-            lin_vel: -0.1,
-            ang_vel: -0.05,
+            joint_change: -0.2,
+            lin_vel: -0.02,
+            ang_vel: -0.01,
             limb_contact: -1.0,
             termination: 0.0,
         }

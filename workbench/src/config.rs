@@ -177,9 +177,21 @@ fn task_family(table: &toml::Table) -> Option<String> {
     tasks::registry::info(&task_name(table)).ok().map(|info| info.family.to_string())
 }
 
-/// The `[ppo]` defaults of a family: SB3's for `gymnasium`, rsl_rl's for the robotics ones.
+/// The `[ppo]` defaults of a family: SB3's for `gymnasium`, rsl_rl's for the robotics ones,
+/// with a smaller initial action std where rsl_rl's 1.0 leaves nothing to learn from:
+/// - `motion_imitation`: Peng et al.'s 0.125 rad (`imitation_policies.py`, `pi_init_std`), i.e.
+///   0.25 at the task's action scale 0.5; at 1.0 every joint is ~0.5 rad off the clip, where
+///   `exp(−5 Σ Δq²)` pays nothing;
+/// - `handstand`: 0.5, i.e. 0.25 rad; at 0.5 rad of noise per joint and step the robot tumbles
+///   out of the stance within a second and the clipped reward is zero on nearly every step.
 pub fn ppo_defaults(family: &str) -> PpoConfig {
-    if family == "gymnasium" { PpoConfig::default() } else { PpoConfig::robotics() }
+    let robotics = |std: f64| PpoConfig { log_std_init: std.ln(), ..PpoConfig::robotics() };
+    match family {
+        "gymnasium" => PpoConfig::default(),
+        "motion_imitation" => robotics(0.25),
+        "handstand" => robotics(0.5),
+        _ => PpoConfig::robotics(),
+    }
 }
 
 /// Put the family's `[ppo]` defaults under the user's `[ppo]` keys (the user's win). For
@@ -330,7 +342,7 @@ mod tests {
     #[test]
     fn imitation_takes_the_robotics_ppo_and_elu_actor() {
         let cfg = TrainConfig::resolve(None, &["task=imitation".into()]).unwrap();
-        assert_eq!(cfg.ppo, PpoConfig::robotics());
+        assert_eq!(cfg.ppo, PpoConfig { log_std_init: 0.25f64.ln(), ..PpoConfig::robotics() });
         assert_eq!(cfg.params.mlp.hidden, vec![512, 256, 128]);
         assert_eq!(cfg.params.mlp.activation, methods::activation::Activation::Elu);
     }
@@ -352,8 +364,9 @@ mod tests {
         assert_eq!(resolve(user("seed = 1"), "velocity").unwrap().ppo, PpoConfig::robotics());
         // User keys win; the rest stays rsl_rl's.
         let cfg = resolve(user("[ppo]\nn_envs = 4096\nclip_value_loss = false\n"), "handstand").unwrap();
-        let want = PpoConfig { n_envs: 4096, clip_value_loss: false, ..PpoConfig::robotics() };
+        let want = PpoConfig { n_envs: 4096, clip_value_loss: false, ..ppo_defaults("handstand") };
         assert_eq!(cfg.ppo, want);
+        assert!((cfg.ppo.log_std_init - 0.5f64.ln()).abs() < 1e-12, "handstand starts at std 0.5");
         assert_eq!(cfg.ppo.minibatches(4096 * 24), (4096 * 24 / 4, 4));
         // A batch_size alone means minibatches of that size.
         let cfg = resolve(user("[ppo]\nbatch_size = 100\n"), "shadow_hand").unwrap();
