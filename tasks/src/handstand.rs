@@ -6,12 +6,15 @@
 //! tasks.md §2.4.
 //!
 //! Weights (`[task.reward_scales]`), each × ctrl_dt, the per-step sum clipped at zero:
-//! - orientation 1.0 `(0.5·x_body·v_target + 0.5)²`, dof_pos_limits −0.5 and the front legs'
-//!   pose −0.1 `Σ(q − q_home)²`: Playground's;
-//! - height 1.0 `exp(−(z* − min(z_imu, z*))/σ)` with σ = 0.1 m, where Playground has σ = 1: with
-//!   σ = 1 standing on all fours already earns 77 % of the height term, and a 3 M-step run
-//!   settled there, on three legs, pitched, for 1.5 of the 2 reward units per second. With
-//!   σ = 0.1 all fours earn 8 % and the stance (IMU 0.45–0.53 m) 45–100 %;
+//! - stand 2.0, the product of Playground's orientation `(0.5·x_body·v_target + 0.5)²` and height
+//!   `exp(−(z* − min(z_imu, z*))/σ)` kernels, in place of their sum (Playground's orientation 1.0
+//!   and height 1.0, kept as terms at weight 0). The sum has two local optima that runs settled
+//!   in: on three legs, pitched (3 M steps, σ = 1: 1.5 of the 2 per second, as σ = 1 pays 77 %
+//!   of the height term on all fours), and sitting on the haunches, body ~55° up and the IMU at
+//!   0.23 m (0.8 M steps, σ = 0.1: 0.9 per second, nearly all of it orientation). The product
+//!   pays neither (0.04 for sitting) and grows only as the trunk both rises and tilts up;
+//!   σ = 0.1 m (Playground 1) makes the stance at IMU 0.45–0.53 m pay 45–100 %;
+//! - dof_pos_limits −0.5 and the front legs' pose −0.1 `Σ(q − q_home)²`: Playground's;
 //! - lifted_feet_contact −0.1 per front foot on the floor: Playground's scale, on the right feet;
 //! - limb_contact −1.0 per thigh or calf on the floor (legged_gym's collision scale): Playground
 //!   ends the episode there instead. Without either, a policy at 1.6 M steps sat up on its
@@ -47,6 +50,7 @@ pub const ACT_DIM: usize = JOINTS;
 
 /// The reward terms, in the order of [`RewardScales::table`] and of `reward/<term>` in logs.
 pub const TERMS: &[&str] = &[
+    "stand",
     "orientation",
     "height",
     "lifted_feet_contact",
@@ -58,11 +62,12 @@ pub const TERMS: &[&str] = &[
     "limb_contact",
     "termination",
 ];
-const N_TERMS: usize = 10;
+const N_TERMS: usize = 11;
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct RewardScales {
+    pub stand: f64,
     pub orientation: f64,
     pub height: f64,
     pub lifted_feet_contact: f64,
@@ -78,8 +83,9 @@ pub struct RewardScales {
 impl Default for RewardScales {
     fn default() -> Self {
         Self {
-            orientation: 1.0,
-            height: 1.0,
+            stand: 2.0,
+            orientation: 0.0,
+            height: 0.0,
             lifted_feet_contact: -0.1,
             dof_pos_limits: -0.5,
             pose: -0.1,
@@ -95,6 +101,7 @@ impl Default for RewardScales {
 impl RewardScales {
     pub fn table(&self) -> [f64; N_TERMS] {
         [
+            self.stand,
             self.orientation,
             self.height,
             self.lifted_feet_contact,
@@ -373,9 +380,12 @@ impl Handstand {
         let q = self.go1.joint_pos();
         let feet = self.go1.foot_contacts();
         let home = &self.go1.robot.default_pose;
+        let orientation = orientation(self.go1.trunk_axis(0), self.ep.target);
+        let height = height(self.go1.imu_height(), self.cfg.target_height, self.cfg.height_sigma);
         [
-            orientation(self.go1.trunk_axis(0), self.ep.target),
-            height(self.go1.imu_height(), self.cfg.target_height, self.cfg.height_sigma),
+            orientation * height,
+            orientation,
+            height,
             (feet[0] as u8 + feet[1] as u8) as f64,
             dof_pos_limits(&q, &self.go1.soft_limits),
             squared_distance(&q[..6], &home[..6]),

@@ -44,6 +44,7 @@ fn the_hind_leg_stance_scores_full_orientation_and_height() {
     let raw = t.raw_terms(false, false);
     assert!((term(&raw, "orientation") - 1.0).abs() < 1e-9);
     assert!((term(&raw, "height") - (-(0.53 - z) / 0.1).exp()).abs() < 1e-12);
+    assert!((term(&raw, "stand") - term(&raw, "orientation") * term(&raw, "height")).abs() < 1e-12);
     assert_eq!(term(&raw, "lifted_feet_contact"), 0.0, "the front feet are in the air");
     assert_eq!(term(&raw, "pose"), 0.0, "front legs at home");
     assert_eq!(term(&raw, "limb_contact"), 0.0, "only the rear feet touch");
@@ -63,6 +64,7 @@ fn on_all_fours_the_front_feet_pay_and_orientation_is_a_quarter() {
     assert_eq!(term(&raw, "lifted_feet_contact"), 2.0);
     assert_eq!(term(&raw, "limb_contact"), 0.0, "standing on its feet");
     assert!((term(&raw, "orientation") - 0.25).abs() < 0.05, "near-level body: {}", term(&raw, "orientation"));
+    assert!(term(&raw, "stand") < 0.25 * 0.15, "all fours pay little of the stand: {}", term(&raw, "stand"));
     assert!(!t.standing());
     let m = t.episode_metrics();
     assert_eq!(m.iter().find(|(k, _)| *k == "success").unwrap().1, 0.0);
@@ -92,7 +94,7 @@ fn the_stance_centre_makes_a_zero_action_hold_the_stance() {
     // Centred on home, the rear hips swing back under the trunk and it falls on its limbs
     // (every step's reward clipped to 0); centred on the stance, the unbalanced pose stands
     // for most of a second before it tips.
-    assert!(stance > 0.5 && stance > 4.0 * home, "stance {stance}, home {home}");
+    assert!(stance > 0.3 && stance > 4.0 * home, "stance {stance}, home {home}");
 }
 
 #[test]
