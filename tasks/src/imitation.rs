@@ -28,9 +28,16 @@
 //!   over 0.5π. Episodes of 20 s, Peng's 600 steps at 30 Hz, so 1000 steps at our 50 Hz (the seed
 //!   paper's imitation returns, ~700, exceed what 600 steps of a reward ≤ 1 can give), without
 //!   Peng's 20 → 600-step curriculum.
-//! * **Action**: `q* = q_default + 0.5·a` through the shared actuation layer (Peng's
-//!   pose-offset action; scale 0.5 as Playground's Go1, since the clip's hips are up to 0.8 rad
-//!   from the default). Domain randomisation is on by default, as for `velocity`.
+//! * **Action** ([`ActionMode`]), through the shared actuation layer at scale 0.5:
+//!   `q* = q_ref(t + dt) + 0.5·a` by default, a residual on the reference (tasks.md's easier
+//!   variant), or Peng's pose offset `q* = q_default + 0.5·a` (`action = "pose_offset"`; scale
+//!   0.5 as Playground's Go1, since the clip's hips are up to 0.8 rad from the default).
+//!   Residual is the default by measurement: Vanilla, seed 0, 128 envs, one core, the family's
+//!   PPO preset: with the residual it reached 0.73 per step over full 1000-step episodes after
+//!   1.4 M steps (17 min); with the pose offset it only learnt to stand still, 0.07 per step
+//!   after 0.23 M (`results/imitation/NOTES.md`). Sm then measures the policy's corrections to
+//!   the clip, not the clip's own joint motion. Domain randomisation is on by default, as for
+//!   `velocity`.
 //! * **No action filter.** Peng's reference code low-passes every action with a 2nd-order 4 Hz
 //!   Butterworth filter by default (`enable_action_filter`); it is itself a smoothing method,
 //!   so this benchmark leaves it **off** and the policy's raw actions reach the PD.
@@ -205,7 +212,7 @@ impl Default for ImitationConfig {
             max_root_drift: 1.0,
             max_root_angle: 0.5 * PI,
             retarget_scale: 0.845,
-            action: ActionMode::PoseOffset,
+            action: ActionMode::Residual,
         }
     }
 }

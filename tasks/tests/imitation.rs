@@ -151,11 +151,12 @@ fn on_the_reference_every_term_is_one_and_off_it_less() {
 
 #[test]
 fn a_rollout_logs_every_term_and_ends_on_drift() {
-    // Standing still while the reference walks on at 0.9 m/s: without the cycle re-sync the
+    // Standing still (Peng's pose-offset action at zero) while the reference walks on at
+    // 0.9 m/s: without the cycle re-sync the
     // root drift passes 1 m after about 1.1 s; with it the reference restarts on the robot at
     // each cycle, so the drift stays near one cycle's stride (0.58 m) and the episode runs out.
     for (sync, max_steps) in [(false, 80), (true, 1000)] {
-        let mut t = task(&format!("cycle_sync = {sync}"));
+        let mut t = task(&format!("cycle_sync = {sync}\naction = \"pose_offset\""));
         let mut obs = vec![0f32; imitation::OBS_DIM];
         t.reset(Some(1), &mut obs);
         assert!(obs.iter().all(|x| x.is_finite()));
