@@ -186,11 +186,20 @@ impl Default for HandstandConfig {
 pub enum ActionCentre {
     /// The home pose on all fours (the other Go1 tasks').
     Home,
-    /// The hind-leg stance: the rear hips turned by [`UPRIGHT_HIP_TURN`], the rest at home. A
-    /// zero action then holds the stance the task asks for; from home the rear hips need
-    /// `a ≈ π/2 / s ≈ 3` (3 σ of the initial policy), which 3 M steps never learnt to hold.
+    /// The hind-leg stance ([`STANCE_OFFSETS`] from home). A zero action then stands for a
+    /// while; centred on home, the rear hips need `a ≈ π/2 / s ≈ 3` (3 σ of the initial
+    /// policy), which 3 M steps never learnt to hold.
     Stance,
 }
+
+/// The stance centre's offsets from home, (joint, rad), in action order (FR, FL, RR, RL ×
+/// hip, thigh, calf): the rear thighs turned by [`UPRIGHT_HIP_TURN`] − 0.4, the rear calves
+/// extended by 0.5, the front thighs raised by 0.5. The constant action that stands longest,
+/// by a grid search over constant actions from the upright start (8 seeds each): a mean
+/// 1.8 s nominal, 1.2 s with the paper's DR. Turning the rear thighs by the full π/2 stands
+/// 0.9 s, as the knees sag ~0.3 rad under the body's weight at kp 35.
+pub const STANCE_OFFSETS: [(usize, f64); 6] =
+    [(1, 0.5), (4, 0.5), (7, UPRIGHT_HIP_TURN - 0.4), (8, 0.5), (10, UPRIGHT_HIP_TURN - 0.4), (11, 0.5)];
 
 /// The rear hips' turn from home that points the hind legs along the body's −x: with the trunk
 /// pitched nose-up by 90°, straight down.
@@ -298,8 +307,8 @@ impl Handstand {
         )?;
         let mut go1 = go1;
         if cfg.action_centre == ActionCentre::Stance {
-            for leg in [2, 3] {
-                go1.robot.action_centre[3 * leg + 1] += UPRIGHT_HIP_TURN;
+            for (j, offset) in STANCE_OFFSETS {
+                go1.robot.action_centre[j] += offset;
             }
         }
         let spec = TaskSpec {

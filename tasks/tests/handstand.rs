@@ -98,6 +98,26 @@ fn the_stance_centre_makes_a_zero_action_hold_the_stance() {
 }
 
 #[test]
+fn a_zero_action_on_the_stance_centre_stands_for_over_a_second() {
+    // STANCE_OFFSETS is the best constant action of a grid search: ~1.8 s mean nominal.
+    let mut t = task("domain_randomization = false\nupright_start = 1.0\nreset_joint_noise = 0.0");
+    let mut obs = vec![0f32; handstand::OBS_DIM];
+    let holds: Vec<f64> = (0..4)
+        .map(|seed| {
+            t.reset(Some(seed), &mut obs);
+            for _ in 0..250 {
+                if t.step(&[0.0; 12], &mut obs).terminated {
+                    break;
+                }
+            }
+            t.episode_metrics().iter().find(|(k, _)| *k == "longest_stand_s").unwrap().1
+        })
+        .collect();
+    let mean = holds.iter().sum::<f64>() / holds.len() as f64;
+    assert!(mean >= 1.0, "longest stands {holds:?}");
+}
+
+#[test]
 fn resets_follow_upright_start() {
     let count_upright = |p: f64| {
         let mut t = task(&format!("domain_randomization = false\nupright_start = {p}"));
