@@ -27,6 +27,12 @@
 //!   reward was zero on nearly every step and 160 k steps learnt nothing. A rise at 3 rad/s
 //!   still costs 0.09 per second of the 2 a stand earns.
 //!
+//! - termination −100 (× dt: −2 per fall, about 70 steps of a stand), added after the clip,
+//!   and episodes that start on the hind legs end when the body tilts past 45°
+//!   (`stance_lost_deg`). Without them a policy at 1.2 M steps stood higher than a zero action
+//!   but tipped within 0.1 s of reaching the stand: a fall cost only the lost future, ~2 s of
+//!   reward at γ = 0.99, and dropping onto the front feet was a zero-reward rest.
+//!
 //! Control as the other Go1 tasks: absolute targets `q_centre + s·a` through the shared robot layer
 //! (not Playground's relative `ctrl + 0.3·a`, whose action is a target *velocity* and so would
 //! give Sm another meaning), with s = 0.5. The centre is the hind-leg stance ([`ActionCentre`]):
@@ -93,7 +99,7 @@ impl Default for RewardScales {
             lin_vel: -0.02,
             ang_vel: -0.01,
             limb_contact: -1.0,
-            termination: 0.0,
+            termination: -100.0,
         }
     }
 }
@@ -156,6 +162,10 @@ pub struct HandstandConfig {
     pub soft_dof_pos_limit: f64,
     /// Probability an episode starts already on the hind legs.
     pub upright_start: f64,
+    /// An episode that started on the hind legs ends when the body axis tilts more than this
+    /// from vertical, degrees (0 = never): dropping onto the front feet is then a fall, not a
+    /// zero-reward rest.
+    pub stance_lost_deg: f64,
     /// Uniform joint-angle noise at reset, rad.
     pub reset_joint_noise: f64,
     pub success: SuccessConfig,
@@ -174,6 +184,7 @@ impl Default for HandstandConfig {
             target_cone_deg: 0.0,
             soft_dof_pos_limit: 0.9,
             upright_start: 0.5,
+            stance_lost_deg: 45.0,
             reset_joint_noise: 0.1,
             success: SuccessConfig::default(),
         }
@@ -216,10 +227,12 @@ struct Episode {
     best_hold: usize,
     max_height: f64,
     fell: bool,
+    /// Whether the episode started on the hind legs.
+    upright: bool,
 }
 
 impl Episode {
-    const LEN: usize = 3 + 2 * JOINTS + 4;
+    const LEN: usize = 3 + 2 * JOINTS + 5;
 
     fn new() -> Self {
         Self {
@@ -230,6 +243,7 @@ impl Episode {
             best_hold: 0,
             max_height: 0.0,
             fell: false,
+            upright: false,
         }
     }
 
@@ -237,7 +251,13 @@ impl Episode {
         let mut v = self.target.to_vec();
         v.extend(self.last_action);
         v.extend(self.last_q);
-        v.extend([self.hold as f64, self.best_hold as f64, self.max_height, self.fell as u8 as f64]);
+        v.extend([
+            self.hold as f64,
+            self.best_hold as f64,
+            self.max_height,
+            self.fell as u8 as f64,
+            self.upright as u8 as f64,
+        ]);
         v
     }
 
@@ -254,6 +274,7 @@ impl Episode {
             best_hold: tail[1] as usize,
             max_height: tail[2],
             fell: tail[3] != 0.0,
+            upright: tail[4] != 0.0,
         })
     }
 }
@@ -411,7 +432,9 @@ impl Handstand {
     /// fours with exploring actions the calves graze the floor every few steps, and ending those
     /// episodes left 9-step episodes to learn from.
     fn fallen(&self) -> bool {
-        self.go1.contact(self.go1.ids.trunk_contact) || self.go1.trunk_axis(2)[2] < -0.25
+        let lost = self.cfg.stance_lost_deg;
+        let tipped = self.ep.upright && lost > 0.0 && self.go1.trunk_axis(0)[2] < lost.to_radians().cos();
+        self.go1.contact(self.go1.ids.trunk_contact) || self.go1.trunk_axis(2)[2] < -0.25 || tipped
     }
 }
 
@@ -443,6 +466,7 @@ impl Task for Handstand {
         }
         self.place(qpos);
         self.ep = Episode::new();
+        self.ep.upright = upright;
         self.ep.last_q = self.go1.joint_pos();
         self.sample_target();
         self.terms = [0.0; N_TERMS];

@@ -73,7 +73,8 @@ fn on_all_fours_the_front_feet_pay_and_orientation_is_a_quarter() {
 /// The return of a zero action over 2 s (or until the episode ends) from the hind-leg stance.
 fn zero_action_return(centre: &str) -> f64 {
     let mut t = task(&format!(
-        "domain_randomization = false\nupright_start = 1.0\nreset_joint_noise = 0.0\naction_centre = \"{centre}\""
+        "domain_randomization = false\nupright_start = 1.0\nreset_joint_noise = 0.0\naction_centre = \"{centre}\"\n\
+         stance_lost_deg = 0.0\nreward_scales = {{ termination = 0.0 }}"
     ));
     let mut obs = vec![0f32; handstand::OBS_DIM];
     t.reset(Some(2), &mut obs);
@@ -115,6 +116,22 @@ fn a_zero_action_on_the_stance_centre_stands_for_over_a_second() {
         .collect();
     let mean = holds.iter().sum::<f64>() / holds.len() as f64;
     assert!(mean >= 1.0, "longest stands {holds:?}");
+}
+
+#[test]
+fn tipping_out_of_the_stance_ends_the_episode_with_the_fall_cost() {
+    // Started on the hind legs with a limp action (home-centred), the body tips past 45° and
+    // the episode ends on that step, paying termination × dt.
+    let mut t = task("domain_randomization = false\nupright_start = 1.0\naction_centre = \"home\"");
+    let mut obs = vec![0f32; handstand::OBS_DIM];
+    t.reset(Some(4), &mut obs);
+    let end = (0..250).map(|_| t.step(&[0.0; 12], &mut obs)).position(|r| r.terminated).expect("it tips");
+    let axis = t.quadruped().trunk_axis(0)[2];
+    assert!(axis < 45f64.to_radians().cos() || t.episode_metrics()[3].1 == 1.0, "axis z {axis} at step {end}");
+    let raw = t.raw_terms(true, false);
+    assert_eq!(term(&raw, "termination"), 1.0);
+    let paid = t.reward_terms().iter().find(|(k, _)| *k == "termination").unwrap().1;
+    assert!((paid - (-100.0 * 0.02)).abs() < 1e-12, "{paid}");
 }
 
 #[test]
