@@ -35,12 +35,15 @@
 //!
 //! Control as the other Go1 tasks: absolute targets `q_centre + s·a` through the shared robot layer
 //! (not Playground's relative `ctrl + 0.3·a`, whose action is a target *velocity* and so would
-//! give Sm another meaning), with s = 0.5. The centre is the hind-leg stance ([`ActionCentre`]):
-//! the rear hips turned by π/2 from home, so that a zero action holds the pose the task asks
-//! for; centred on home, holding it needs `a ≈ 3` on both rear hips.
-//! Episodes start on all fours, or with probability `upright_start` already on the hind legs
-//! (a curriculum for a 2-core budget: balancing is learnt from those, rising from the others).
-//! Evaluate with `--set task.upright_start=0` to measure the rise as well.
+//! give Sm another meaning), with s = 0.5. The centre is the hind-leg stance ([`ActionCentre`],
+//! [`STANCE_OFFSETS`]), so that a zero action stands for a while; centred on home, holding the
+//! stance needs `a ≈ 3` on both rear hips.
+//!
+//! Episodes start on the hind legs by default (`upright_start = 1.0`); with a smaller
+//! probability the rest start on all fours and the task includes the rise. At a 2-core budget
+//! the policy learns to balance (95 % success at 2.4 M steps, `results/handstand/`), not to
+//! rise: four runs with half the episodes on all fours sat down from there and earned nothing.
+//! Evaluate with `--set task.upright_start=0` to measure the rise.
 
 use crate::mujoco_env::Physics;
 use crate::quadruped::{JOINTS, Quadruped, dof_pos_limits, weigh, write_obs};
@@ -183,7 +186,7 @@ impl Default for HandstandConfig {
             action_centre: ActionCentre::Stance,
             target_cone_deg: 0.0,
             soft_dof_pos_limit: 0.9,
-            upright_start: 0.5,
+            upright_start: 1.0,
             stance_lost_deg: 45.0,
             reset_joint_noise: 0.1,
             success: SuccessConfig::default(),
