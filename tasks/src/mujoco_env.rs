@@ -16,6 +16,7 @@ pub const MODELS: &[(&str, &str)] = &[
     ("reacher", include_str!("../../models/reacher.xml")),
     ("ant", include_str!("../../models/ant.xml")),
     ("go1", include_str!("../../models/go1.xml")),
+    ("lunar", include_str!("../../models/lunar.xml")),
 ];
 
 /// The MJCF text of an embedded model.
