@@ -25,8 +25,7 @@
 //!   starting point (1.0, 0.1, 0.05). At those, the initial policy's tumbling from the stance
 //!   (‖ω‖² ≈ 65, Σ Δq² ≈ 1 per step) costs 4.5 per second against ~0.7 earned, so the clipped
 //!   reward was zero on nearly every step and 160 k steps learnt nothing. A rise at 3 rad/s
-//!   still costs 0.09 per second of the 2 a stand earns.
-//!
+//!   still costs 0.09 per second of the 2 a stand earns;
 //! - termination −100 (× dt: −2 per fall, about 70 steps of a stand), added after the clip,
 //!   and episodes that start on the hind legs end when the body tilts past 45°
 //!   (`stance_lost_deg`). Without them a policy at 1.2 M steps stood higher than a zero action
