@@ -318,17 +318,22 @@ impl Handstand {
         if !(cfg.height_sigma > 0.0 && cfg.height_sigma.is_finite()) {
             return Err(config(format!("task.height_sigma = {} must be a positive length in m", cfg.height_sigma)));
         }
+        if !(0.0..180.0).contains(&cfg.stance_lost_deg) {
+            return Err(config(format!(
+                "task.stance_lost_deg = {} must be in [0, 180) degrees (0 = never)",
+                cfg.stance_lost_deg
+            )));
+        }
         if !(0.0..90.0).contains(&cfg.target_cone_deg) {
             return Err(config(format!("task.target_cone_deg = {} must be in [0, 90)", cfg.target_cone_deg)));
         }
-        let go1 = Quadruped::new(
+        let mut go1 = Quadruped::new(
             NAME,
             cfg.actuation.clone(),
             cfg.domain_randomization.clone(),
             steps,
             cfg.soft_dof_pos_limit,
         )?;
-        let mut go1 = go1;
         if cfg.action_centre == ActionCentre::Stance {
             for (j, offset) in STANCE_OFFSETS {
                 go1.robot.action_centre[j] += offset;

@@ -120,18 +120,25 @@ fn a_zero_action_on_the_stance_centre_stands_for_over_a_second() {
 
 #[test]
 fn tipping_out_of_the_stance_ends_the_episode_with_the_fall_cost() {
-    // Started on the hind legs with a limp action (home-centred), the body tips past 45° and
-    // the episode ends on that step, paying termination × dt.
-    let mut t = task("domain_randomization = false\nupright_start = 1.0\naction_centre = \"home\"");
-    let mut obs = vec![0f32; handstand::OBS_DIM];
-    t.reset(Some(4), &mut obs);
-    let end = (0..250).map(|_| t.step(&[0.0; 12], &mut obs)).position(|r| r.terminated).expect("it tips");
+    // Started on the hind legs, a zero action stands for a while, then the body tips past 45° and
+    // the episode ends on that step, paying termination × dt; without the rule it runs on.
+    let steps_until_done = |lost: f64| {
+        let mut t = task(&format!(
+            "domain_randomization = false\nupright_start = 1.0\nreset_joint_noise = 0.0\nstance_lost_deg = {lost}"
+        ));
+        let mut obs = vec![0f32; handstand::OBS_DIM];
+        t.reset(Some(4), &mut obs);
+        let end = (0..250).map(|_| t.step(&[0.0; 12], &mut obs)).position(|r| r.terminated);
+        (end, t)
+    };
+    let (end, t) = steps_until_done(45.0);
+    let end = end.expect("it tips");
     let axis = t.quadruped().trunk_axis(0)[2];
-    assert!(axis < 45f64.to_radians().cos() || t.episode_metrics()[3].1 == 1.0, "axis z {axis} at step {end}");
-    let raw = t.raw_terms(true, false);
-    assert_eq!(term(&raw, "termination"), 1.0);
+    assert!(axis < 45f64.to_radians().cos(), "axis z {axis} at step {end}");
     let paid = t.reward_terms().iter().find(|(k, _)| *k == "termination").unwrap().1;
     assert!((paid - (-100.0 * 0.02)).abs() < 1e-12, "{paid}");
+    let (without, _) = steps_until_done(0.0);
+    assert!(without.is_none_or(|w| w > end), "without the rule: {without:?}, with it: {end}");
 }
 
 #[test]
@@ -193,6 +200,9 @@ fn bad_options_are_clear_errors() {
     p.options = "height_sigma = 0.0".parse().unwrap();
     let err = Handstand::from_params(&p).err().unwrap().to_string();
     assert!(err.contains("task.height_sigma"), "{err}");
+    p.options = "stance_lost_deg = -5.0".parse().unwrap();
+    let err = Handstand::from_params(&p).err().unwrap().to_string();
+    assert!(err.contains("task.stance_lost_deg"), "{err}");
     p.options = "action_centre = \"sky\"".parse().unwrap();
     let err = Handstand::from_params(&p).err().unwrap().to_string();
     assert!(err.contains("action_centre") && err.contains("stance"), "{err}");
