@@ -190,22 +190,20 @@ fn saved_state_resumes_bitwise_mid_episode() {
 
 #[test]
 fn bad_options_are_clear_errors() {
-    let mut p = TaskParams::named("handstand");
-    p.options = "uprite_start = 0.5".parse().unwrap();
-    let err = Handstand::from_params(&p).err().unwrap().to_string();
-    assert!(err.contains("uprite_start"), "{err}");
-    p.options = "upright_start = 1.5".parse().unwrap();
-    let err = Handstand::from_params(&p).err().unwrap().to_string();
-    assert!(err.contains("task.upright_start"), "{err}");
-    p.options = "height_sigma = 0.0".parse().unwrap();
-    let err = Handstand::from_params(&p).err().unwrap().to_string();
-    assert!(err.contains("task.height_sigma"), "{err}");
-    p.options = "stance_lost_deg = -5.0".parse().unwrap();
-    let err = Handstand::from_params(&p).err().unwrap().to_string();
-    assert!(err.contains("task.stance_lost_deg"), "{err}");
-    p.options = "action_centre = \"sky\"".parse().unwrap();
-    let err = Handstand::from_params(&p).err().unwrap().to_string();
-    assert!(err.contains("action_centre") && err.contains("stance"), "{err}");
+    // (option, what the error must name)
+    let cases: [(&str, &[&str]); 5] = [
+        ("uprite_start = 0.5", &["uprite_start"]),
+        ("upright_start = 1.5", &["task.upright_start"]),
+        ("height_sigma = 0.0", &["task.height_sigma"]),
+        ("stance_lost_deg = -5.0", &["task.stance_lost_deg"]),
+        ("action_centre = \"sky\"", &["action_centre", "stance"]),
+    ];
+    for (option, names) in cases {
+        let mut p = TaskParams::named("handstand");
+        p.options = option.parse().unwrap();
+        let err = Handstand::from_params(&p).err().unwrap().to_string();
+        assert!(names.iter().all(|n| err.contains(n)), "{option}: {err}");
+    }
 }
 
 #[test]
