@@ -8,6 +8,7 @@
 pub mod ant;
 pub mod handstand;
 pub mod imitation;
+pub mod lunar;
 pub mod mujoco_env;
 pub mod params;
 pub mod pendulum;

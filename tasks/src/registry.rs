@@ -58,6 +58,17 @@ pub fn registry() -> &'static [TaskInfo] {
             },
         },
         TaskInfo {
+            name: "lunar",
+            summary: "land between the flags with a main and two side engines (planar MuJoCo)",
+            reference: "Gymnasium LunarLanderContinuous-v3 (Box2D), re-created in MuJoCo; deltas in tasks/src/lunar.rs",
+            paper_steps: 400_000,
+            family: "gymnasium",
+            make: |p| {
+                p.expect_none("lunar")?;
+                Ok(Box::new(crate::lunar::Lunar::new()?))
+            },
+        },
+        TaskInfo {
             name: "velocity",
             summary: "Go1-class quadruped tracks velocity commands, with domain randomisation (MuJoCo)",
             reference: "legged_gym flat velocity tracking (Rudin et al. 2021) without the action-rate term",

@@ -1,0 +1,172 @@
+//! The `lunar` task against Gymnasium's LunarLanderContinuous: its own heuristic lander, ported,
+//! lands with the return tasks.md §1.4.2 measured for this re-creation; the reward terms sum to
+//! the reward and are Box2D's formulas; the engines push the way Box2D's impulses do.
+
+use tasks::Task;
+use tasks::lunar::{Lunar, REWARD_TERMS, SLEEP_STEPS, shaping, throttle};
+
+/// Gymnasium's `heuristic(env, s)` (box2d/lunar_lander.py), continuous branch.
+fn heuristic(s: &[f32]) -> [f32; 2] {
+    let s: Vec<f64> = s.iter().map(|v| *v as f64).collect();
+    let angle_targ = (s[0] * 0.5 + s[2] * 1.0).clamp(-0.4, 0.4);
+    let hover_targ = 0.55 * s[0].abs();
+    let mut angle_todo = (angle_targ - s[4]) * 0.5 - s[5] * 1.0;
+    let mut hover_todo = (hover_targ - s[1]) * 0.5 - s[3] * 0.5;
+    if s[6] != 0.0 || s[7] != 0.0 {
+        angle_todo = 0.0;
+        hover_todo = -s[3] * 0.5;
+    }
+    [(hover_todo * 20.0 - 1.0).clamp(-1.0, 1.0) as f32, (-angle_todo * 20.0).clamp(-1.0, 1.0) as f32]
+}
+
+struct Episode {
+    ret: f64,
+    len: usize,
+    landed: bool,
+}
+
+fn run_heuristic(env: &mut Lunar, seed: u64) -> Episode {
+    let mut obs = env.reset_obs(Some(seed));
+    let (mut ret, mut len) = (0.0, 0);
+    loop {
+        let (next, r, terminated, truncated) = env.step_obs(&heuristic(&obs));
+        ret += r;
+        len += 1;
+        obs = next;
+        if terminated || truncated {
+            return Episode { ret, len, landed: terminated && r == 100.0 };
+        }
+    }
+}
+
+#[test]
+fn the_heuristic_lander_lands_with_the_measured_return() {
+    let mut env = Lunar::new().unwrap();
+    let episodes: Vec<Episode> = (0..50).map(|seed| run_heuristic(&mut env, seed)).collect();
+    let n = episodes.len() as f64;
+    let mean = episodes.iter().map(|e| e.ret).sum::<f64>() / n;
+    let sd = (episodes.iter().map(|e| (e.ret - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let landed = episodes.iter().filter(|e| e.landed).count();
+    let mean_len = episodes.iter().map(|e| e.len).sum::<usize>() as f64 / n;
+    println!("heuristic: {mean:.1} ± {sd:.1}, {landed}/50 landed, mean length {mean_len:.0}");
+    // tasks.md §1.4.2, 50 episodes: 278.5 ± 16.9 in this re-creation, 284.5 ± 17.0 on Box2D,
+    // every episode landing (asleep) after about 204 steps. The standard error of a 50-episode
+    // mean is 2.4; the band is about ±6 of them around the two references.
+    assert!((265.0..=300.0).contains(&mean), "mean heuristic return {mean:.1} (reference 278.5 ± 16.9)");
+    assert!(sd < 40.0, "sd {sd:.1}");
+    assert!(landed >= 48, "{landed}/50 episodes ended asleep on the ground (+100)");
+    assert!((150.0..=300.0).contains(&mean_len), "mean length {mean_len:.0} (reference 204)");
+}
+
+#[test]
+fn the_reward_terms_sum_to_the_reward_and_follow_box2d_s_formulas() {
+    let mut env = Lunar::new().unwrap();
+    assert_eq!(env.spec().reward_terms, REWARD_TERMS);
+    let (mut crashes, mut landings, mut steps) = (0, 0, 0);
+    for seed in 0..20u64 {
+        let mut prev = env.reset_obs(Some(seed));
+        // Half the episodes fly the heuristic, half a random-ish policy that crashes.
+        let mut k = 0u64;
+        loop {
+            k += 1;
+            let a = if seed % 2 == 0 {
+                heuristic(&prev)
+            } else {
+                let x = ((k * 7919 + seed * 104729) % 1000) as f32 / 500.0 - 1.0;
+                [x, -x * 0.8]
+            };
+            let (obs, r, terminated, truncated) = env.step_obs(&a);
+            let terms = env.last_reward_terms().to_vec();
+            let sum: f64 = terms.iter().sum();
+            assert!((sum - r).abs() < 1e-9, "seed {seed} step {k}: terms {terms:?} sum {sum} reward {r}");
+            steps += 1;
+            if terminated {
+                let landed = env.is_asleep();
+                let expected = if landed { [0.0, 0.0, 0.0, 0.0, 100.0] } else { [0.0, 0.0, 0.0, -100.0, 0.0] };
+                assert_eq!(terms, expected, "an ending replaces the step's reward");
+                if landed {
+                    landings += 1;
+                } else {
+                    assert!(env.crashed() || obs[0].abs() >= 1.0, "a -100 ending is a crash or out of bounds");
+                    crashes += 1;
+                }
+                break;
+            }
+            // Not an ending: shaping difference and the engine costs, from the observations.
+            let t = throttle(&a);
+            let expected = [shaping(&obs) - shaping(&prev), -0.3 * t.main, -0.03 * t.side, 0.0, 0.0];
+            for (i, (got, want)) in terms.iter().zip(expected).enumerate() {
+                assert!((got - want).abs() < 1e-6, "seed {seed} step {k} {}: {got} vs {want}", REWARD_TERMS[i]);
+            }
+            if truncated {
+                break;
+            }
+            prev = obs;
+        }
+    }
+    assert!(crashes > 0 && landings > 0, "both endings were exercised: {crashes} crashes, {landings} landings");
+    assert!(steps > 1000);
+}
+
+#[test]
+fn the_throttle_mapping_is_gymnasium_s() {
+    let t = throttle(&[0.0, 0.5]);
+    assert_eq!((t.main, t.side), (0.0, 0.0), "main on only above 0, side only beyond ±0.5");
+    let t = throttle(&[0.2, -0.7]);
+    assert!((t.main - 0.6).abs() < 1e-6 && (t.side - 0.7).abs() < 1e-6 && t.side_direction == -1.0);
+    let t = throttle(&[3.0, 3.0]);
+    assert_eq!((t.main, t.side, t.side_direction), (1.0, 1.0, 1.0), "actions are clipped to [-1, 1]");
+}
+
+#[test]
+fn the_engines_push_like_box2d_s_impulses() {
+    let mut env = Lunar::new().unwrap();
+    let level = |env: &mut Lunar, a: [f32; 2]| {
+        let obs0 = env.reset_obs(Some(3));
+        let (obs, ..) = env.step_obs(&a);
+        (obs0, obs)
+    };
+    // Free fall for one step: vy drops by g·dt = 0.2 m/s, i.e. 0.2·(H/2)/50 = 0.0267 in obs units.
+    let (o0, o1) = level(&mut env, [-1.0, 0.0]);
+    let fall = (o1[3] - o0[3]) as f64;
+    assert!((fall + 0.2 * 6.6667 / 50.0).abs() < 2e-3, "free-fall Δvy {fall}");
+    // Full main engine: an impulse of 13·(4/30 ± 2/30) ≈ 1.73 N·s on 4.82 kg, Δv ≈ +0.36 m/s
+    // against gravity's −0.2 (the hull's mass alone takes it, as in Box2D).
+    let (o0, o1) = level(&mut env, [1.0, 0.0]);
+    let dv = (o1[3] - o0[3]) as f64 * 50.0 / 6.6667 + 0.2;
+    assert!((0.15..0.6).contains(&dv), "main engine Δvy {dv} m/s");
+    // a1 > 0.5 fires the engine whose impulse points along +x, at a point 14/30 m above the
+    // origin, so above the centroid: it pushes the lander right and turns it clockwise. a1 < −0.5
+    // is the mirror.
+    let (_, right) = level(&mut env, [-1.0, 1.0]);
+    let (_, left) = level(&mut env, [-1.0, -1.0]);
+    let (_, none) = level(&mut env, [-1.0, 0.0]);
+    assert!(
+        right[2] > none[2] && left[2] < none[2],
+        "side engines push sideways: {} {} {}",
+        right[2],
+        none[2],
+        left[2]
+    );
+    assert!(right[5] < none[5] && left[5] > none[5], "and turn opposite ways: {} {} {}", right[5], none[5], left[5]);
+}
+
+#[test]
+fn a_lander_at_rest_sleeps_after_half_a_second() {
+    // Fly the heuristic to a landing and count the still steps before the +100.
+    let mut env = Lunar::new().unwrap();
+    // Box2D's b2_timeToSleep is 0.5 s.
+    assert_eq!(SLEEP_STEPS as f64 * env.spec().control_dt, 0.5, "0.5 s of control steps");
+    let mut obs = env.reset_obs(Some(1));
+    let mut still_run = 0usize;
+    loop {
+        let (next, r, terminated, truncated) = env.step_obs(&heuristic(&obs));
+        still_run = if env.still_steps() > 0 { still_run + 1 } else { 0 };
+        obs = next;
+        if terminated || truncated {
+            assert_eq!(r, 100.0, "it lands");
+            assert_eq!(still_run, SLEEP_STEPS, "asleep after exactly {SLEEP_STEPS} still steps");
+            break;
+        }
+    }
+}
