@@ -17,6 +17,7 @@ pub const MODELS: &[(&str, &str)] = &[
     ("ant", include_str!("../../models/ant.xml")),
     ("go1", include_str!("../../models/go1.xml")),
     ("lunar", include_str!("../../models/lunar.xml")),
+    ("hand", include_str!("../../models/hand.xml")),
 ];
 
 /// The MJCF text of an embedded model.
