@@ -481,6 +481,10 @@ fn the_cube_rests_in_the_upturned_palm_for_2_s() {
     }
     let cube = &d.qpos()[24..27];
     println!("cube after 2 s: pos {cube:?} quat {:?}, ncon {}, min z {min_z:.4}", &d.qpos()[27..31], d.ncon());
+    let name = |g: i32| m.id_to_name(MjtObjBase::mjOBJ_GEOM, g as usize).unwrap_or("?").to_string();
+    for c in d.contact() {
+        println!("  contact {} – {} (dim {}, dist {:.2e})", name(c.geom1), name(c.geom2), c.dim, c.dist);
+    }
     assert!(d.warning().iter().all(|w| w.number == 0), "MuJoCo warnings while settling");
     assert!(min_z > 0.04, "cube fell off the palm (min z {min_z})");
     // Ours differs from GR's there in dt (1/480 vs 0.002) and in the forearm box, which the cube
@@ -502,6 +506,34 @@ fn the_cube_rests_in_the_upturned_palm_for_2_s() {
         assert!(len.abs() <= 0.001 + 1e-4, "{f}J0 {q0} does not follow {f}J1 {q1} (length {len})");
         assert!(q1 > 0.5, "{f}J1 {q1} did not flex towards its 0.7855 target");
     }
+}
+
+/// The fingertip force sensors measure what holds the distal link up: once the hand has settled,
+/// a distal link nothing touches carries exactly its own weight; one something presses on carries
+/// more (at rest that is RF's, pressed by LF's middle link through the C_lfmiddle–C_rfdistal pair).
+#[test]
+fn fingertip_force_sensors_read_the_distal_links_load() {
+    let m = model();
+    let mut d = MjData::new(m.clone());
+    settle(&mut d, 2.0);
+    let (mut free, mut loaded) = (0, 0);
+    for (k, tip) in TIPS.iter().enumerate() {
+        let force = &d.sensordata()[6 * k..6 * k + 3];
+        let norm = force.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let distal = id(&m, MjtObjBase::mjOBJ_BODY, &r(&format!("{tip}distal")));
+        let weight = m.body_mass()[distal] * 9.81;
+        let body = |g: i32| m.geom_bodyid()[g as usize] as usize;
+        let touched = d.contact().iter().any(|c| body(c.geom1) == distal || body(c.geom2) == distal);
+        println!("{tip}: |force| {norm:.5} N, weight {weight:.5} N, touched {touched}");
+        if touched {
+            loaded += 1;
+            assert!(norm > 1.1 * weight, "{tip}: it is touched, yet |force| {norm} ≈ weight {weight}");
+        } else {
+            free += 1;
+            assert!((norm - weight).abs() < 0.01 * weight, "{tip}: |force| {norm} vs its weight {weight}");
+        }
+    }
+    assert!(free > 0 && loaded > 0, "want both cases: {free} free, {loaded} touched tips");
 }
 
 #[test]
