@@ -201,10 +201,12 @@
     </body>
 
     <!-- The cube, after the hand so its free joint follows the 24 hinges (qpos[24..31]). Its mass
-         comes from the geom: 567 kg/m³ × 0.05³ = 0.070875 kg. -->
+         comes from the geom: 567 kg/m³ × 0.05³ = 0.070875 kg. Contact priority 1 makes its
+         friction the contact's (not the larger of the pair), so the robot layer's friction
+         randomisation acts on every cube contact; nominally both sides are 1, so nothing changes. -->
     <body name="object" pos="1 0.87 0.2">
       <joint name="object:joint" type="free" damping="0.01"/>
-      <geom name="object" type="box" size="0.025 0.025 0.025" density="567" condim="4" rgba="0.9 0.55 0.15 1"/>
+      <geom name="object" type="box" size="0.025 0.025 0.025" density="567" condim="4" priority="1" rgba="0.9 0.55 0.15 1"/>
       <site name="object:center" type="sphere" size="0.01" rgba="1 0 0 0"/>
     </body>
 

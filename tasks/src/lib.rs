@@ -16,6 +16,8 @@ pub mod quadruped;
 pub mod reacher;
 pub mod registry;
 pub mod robot;
+pub mod rotation;
+pub mod shadow_hand;
 pub mod vec_env;
 pub mod velocity;
 

@@ -81,7 +81,7 @@ impl Quadruped {
         max_episode_steps: usize,
         soft_limit: f64,
     ) -> Result<Self, TaskError> {
-        let robot = Robot::new(task, shared_model(task, "go1")?, actuation, dr, max_episode_steps)?;
+        let robot = Robot::new(task, shared_model(task, "go1")?, "floor", actuation, dr, max_episode_steps)?;
         let ids = Ids::find(robot.sim.model(), task)?;
         let model = robot.sim.model();
         let trn = model.actuator_trnid();

@@ -22,6 +22,9 @@ pub struct TaskInfo {
     pub make: fn(&TaskParams) -> Result<Box<dyn Task>, TaskError>,
 }
 
+/// The paper: "*Velocity* and *ShadowHand* are trained for 300M timesteps".
+const PAPER_SHADOW_HAND_STEPS: usize = 300_000_000;
+
 pub fn registry() -> &'static [TaskInfo] {
     &[
         TaskInfo {
@@ -67,6 +70,14 @@ pub fn registry() -> &'static [TaskInfo] {
                 p.expect_none("lunar")?;
                 Ok(Box::new(crate::lunar::Lunar::new()?))
             },
+        },
+        TaskInfo {
+            name: "shadow_hand",
+            summary: "a Shadow-class hand turns a cube to goal orientations (MuJoCo)",
+            reference: "IsaacGymEnvs ShadowHand (full_state observations), on our mesh-free hand model",
+            paper_steps: PAPER_SHADOW_HAND_STEPS,
+            family: "shadow_hand",
+            make: |p| Ok(Box::new(crate::shadow_hand::ShadowHand::from_params(p)?)),
         },
         TaskInfo {
             name: "velocity",

@@ -1,13 +1,18 @@
 //! The robot layer every legged or dexterous task shares: timing, the PD actuation, latency,
 //! torque limits, domain randomisation and sensor noise, on one env's own model copy.
 //!
-//! **PD in Rust, per substep (legged_gym style), not MuJoCo position actuators.** The model has
-//! `motor` actuators with `ctrlrange = ±τ_max`; every substep computes
+//! **Two actuator kinds, found from the model.** A model with `motor` actuators gets the PD in
+//! Rust, per substep (legged_gym style): the model has `ctrlrange = ±τ_max`; every substep computes
 //! `τ = clamp(kp·(q* − q) − kd·q̇, ±τ_max)` and writes it to `ctrl`. This is what the paper's
 //! Isaac-Gym codes do, the clamp covers the whole PD torque (a position actuator's `forcerange`
 //! covers the kp term only), the motor torque–speed limit is one line, and DR scales kp and kd
 //! without touching the model. The price is an explicit damping term, stable at
 //! `kd·dt/I ≪ 2` (0.5 · 0.005 / ~0.01 kg·m² for the Go1's lightest link, with armature).
+//!
+//! A model with `position` actuators (the Shadow hand: IsaacGym's "drive mode from MJCF") keeps
+//! them: the target goes into `ctrl` (clamped to `ctrlrange`, the joint range), MuJoCo applies
+//! `kp·(q* − q)` within `forcerange`, and the joint's own damping is the D term. DR then scales
+//! the actuator's kp (`gainprm`, `biasprm`) and the joint damping in the model copy (tasks.md §6).
 
 use crate::mujoco_env::{Sim, own_copy};
 use crate::{TaskError, TaskRng};
@@ -147,10 +152,22 @@ impl Default for DomainRandomization {
 /// sets the ranges, its keys checked.
 pub fn bool_or_table<'de, D: serde::Deserializer<'de>>(d: D) -> Result<DomainRandomization, D::Error> {
     use serde::de::Error;
-    match toml::Value::deserialize(d)? {
-        toml::Value::Boolean(enabled) => Ok(DomainRandomization { enabled, ..Default::default() }),
-        table @ toml::Value::Table(_) => table.try_into().map_err(|e: toml::de::Error| D::Error::custom(e.message())),
-        other => Err(D::Error::custom(format!("domain_randomization must be true, false or a table, not {other}"))),
+    onto_defaults(toml::Value::deserialize(d)?, DomainRandomization::default()).map_err(D::Error::custom)
+}
+
+/// `domain_randomization = true | false | { … }` over a task's own default ranges: a bool
+/// switches them, a table's keys replace theirs (and a misspelt key is named).
+pub fn onto_defaults(value: toml::Value, defaults: DomainRandomization) -> Result<DomainRandomization, String> {
+    match value {
+        toml::Value::Boolean(enabled) => Ok(DomainRandomization { enabled, ..defaults }),
+        toml::Value::Table(user) => {
+            let toml::Value::Table(mut merged) = toml::Value::try_from(defaults).map_err(|e| e.to_string())? else {
+                unreachable!("DomainRandomization serialises as a table")
+            };
+            merged.extend(user);
+            toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| e.message().to_string())
+        }
+        other => Err(format!("domain_randomization must be true, false or a table, not {other}")),
     }
 }
 
@@ -262,6 +279,15 @@ fn draw(rng: &mut TaskRng, [lo, hi]: [f64; 2]) -> f64 {
     if lo == hi { lo } else { rng.random_range(lo..hi) }
 }
 
+/// How the model's actuators turn a joint target into torque.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActuatorKind {
+    /// `motor` actuators: the PD runs in Rust and writes torques.
+    Torque,
+    /// `position` servos: the target is the control.
+    Position,
+}
+
 /// A simulated robot: one env's MuJoCo state on its own model copy, the actuated joints and
 /// their controller.
 pub struct Robot {
@@ -274,12 +300,19 @@ pub struct Robot {
     pub qpos_adr: Vec<usize>,
     pub dof_adr: Vec<usize>,
     pub default_pose: Vec<f64>,
+    pub kind: ActuatorKind,
+    /// Per-joint `s` of `q* = centre + s·a`: `actuation.action_scale` for every joint unless a
+    /// task sets its own (the hand's half ranges).
+    pub action_scale: Vec<f64>,
     /// The pose the action is an offset from, `q* = centre + s·a`: the default pose unless a
     /// task moves it (handstand's hind-leg stance; imitation's reference in `residual` mode).
     pub action_centre: Vec<f64>,
     pub torque_limit: Vec<f64>,
-    /// Nominal floor friction and the floor geom.
-    floor: usize,
+    /// The geom whose sliding friction DR draws (the quadrupeds' floor, the hand's cube); it
+    /// has `priority` in the model, so its value is the contact's.
+    friction_geom: usize,
+    /// Position servos' targets stay within their `ctrlrange`.
+    target_range: Option<Vec<[f64; 2]>>,
     pub draw: DynamicsDraw,
     /// Actions waiting out the latency, oldest first (`latency_steps` of them).
     pending: Vec<Vec<f32>>,
@@ -289,11 +322,13 @@ pub struct Robot {
 }
 
 impl Robot {
-    /// The robot of `model` (a keyframe named `home` gives the default pose), with `floor` the
-    /// ground geom's name. Each actuator must drive one hinge joint.
+    /// The robot of `model` (a keyframe named `home` gives the default pose, else `qpos0`), with
+    /// `friction_geom` the geom DR draws the friction of. Each actuator must drive one hinge
+    /// joint; all are motors or all position servos.
     pub fn new(
         task: &'static str,
         base: Arc<MjModel>,
+        friction_geom: &str,
         actuation: ActuationConfig,
         dr: DomainRandomization,
         max_episode_steps: usize,
@@ -304,32 +339,45 @@ impl Robot {
         sim.data.model_opt_mut().timestep = actuation.sim_dt;
         let model = sim.model();
         let missing = |what: &str| TaskError::Model { task, reason: format!("the model has no {what}") };
-        let home = model.name_to_id(MjtObjBase::mjOBJ_KEY, "home").ok_or_else(|| missing("keyframe 'home'"))?;
-        let floor = model.name_to_id(MjtObjBase::mjOBJ_GEOM, "floor").ok_or_else(|| missing("geom 'floor'"))?;
+        let friction_geom = model
+            .name_to_id(MjtObjBase::mjOBJ_GEOM, friction_geom)
+            .ok_or_else(|| missing(&format!("geom '{friction_geom}'")))?;
         let nu = model.ffi().nu as usize;
+        let kind = actuator_kind(model).map_err(|reason| TaskError::Model { task, reason })?;
         let trn = model.actuator_trnid();
         let joints: Vec<usize> = (0..nu).map(|i| trn[i][0] as usize).collect();
         let qpos_adr: Vec<usize> = joints.iter().map(|&j| model.jnt_qposadr()[j] as usize).collect();
         let dof_adr: Vec<usize> = joints.iter().map(|&j| model.jnt_dofadr()[j] as usize).collect();
         let nq = model.ffi().nq as usize;
-        let key = &model.key_qpos()[home * nq..(home + 1) * nq];
+        let key = match model.name_to_id(MjtObjBase::mjOBJ_KEY, "home") {
+            Some(home) => &model.key_qpos()[home * nq..(home + 1) * nq],
+            None => model.qpos0(),
+        };
         let default_pose: Vec<f64> = qpos_adr.iter().map(|&a| key[a]).collect();
-        let torque_limit: Vec<f64> = model.actuator_ctrlrange().iter().map(|r| r[1]).collect();
+        let (torque_limit, target_range) = match kind {
+            ActuatorKind::Torque => (model.actuator_ctrlrange().iter().map(|r| r[1]).collect(), None),
+            ActuatorKind::Position => {
+                (model.actuator_forcerange().iter().map(|r| r[1]).collect(), Some(model.actuator_ctrlrange().to_vec()))
+            }
+        };
         let n_bodies = model.ffi().nbody as usize - 1;
-        let draw = DynamicsDraw::nominal(n_bodies, nu, model.geom_friction()[floor][0]);
+        let draw = DynamicsDraw::nominal(n_bodies, nu, model.geom_friction()[friction_geom][0]);
         let pending = vec![vec![0.0; nu]; actuation.latency_steps];
         Ok(Self {
             sim,
             base,
-            actuation,
             dr,
             qpos_adr,
             dof_adr,
             target: default_pose.clone(),
             action_centre: default_pose.clone(),
             default_pose,
+            kind,
+            action_scale: vec![actuation.action_scale; nu],
+            actuation,
             torque_limit,
-            floor,
+            friction_geom,
+            target_range,
             draw,
             pending,
             torques: vec![0.0; nu],
@@ -344,7 +392,7 @@ impl Robot {
     /// reset, before the state is set.
     pub fn randomize(&mut self) {
         let (n_bodies, nu) = (self.draw.mass_scale.len(), self.n_joints());
-        let nominal = self.base.geom_friction()[self.floor][0];
+        let nominal = self.base.geom_friction()[self.friction_geom][0];
         self.draw = if self.dr.enabled {
             let rng = &mut self.sim.rng;
             let c = self.dr.com_offset;
@@ -373,7 +421,8 @@ impl Robot {
     }
 
     /// Write `self.draw` into the model copy: masses and inertias scaled from the base model,
-    /// floor friction, the root body's COM offset, then `mj_setConst` so the derived masses and constraint weights follow.
+    /// the friction geom's friction, the root body's COM offset, position servos' kp and joint
+    /// damping, then `mj_setConst` so the derived masses and constraint weights follow.
     fn write_draw(&mut self) {
         let base = self.base.clone();
         // SAFETY: only values change (masses, inertias, one friction); every size and address
@@ -385,9 +434,18 @@ impl Robot {
                 model.body_inertia_mut()[b + 1][k] = base.body_inertia()[b + 1][k] * s;
             }
         }
-        model.geom_friction_mut()[self.floor][0] = self.draw.friction;
+        model.geom_friction_mut()[self.friction_geom][0] = self.draw.friction;
         for k in 0..3 {
             model.body_ipos_mut()[1][k] = base.body_ipos()[1][k] + self.draw.com_offset[k];
+        }
+        if self.kind == ActuatorKind::Position {
+            for (j, (p, d)) in self.draw.kp_scale.iter().zip(&self.draw.kd_scale).enumerate() {
+                // SAFETY: a value of the gain, not its type: the model stays as compiled.
+                unsafe { model.actuator_gainprm_mut()[j][0] = base.actuator_gainprm()[j][0] * p };
+                model.actuator_biasprm_mut()[j][1] = base.actuator_biasprm()[j][1] * p;
+                let dof = self.dof_adr[j];
+                model.dof_damping_mut()[dof] = base.dof_damping()[dof] * d;
+            }
         }
         self.sim.data.set_const();
     }
@@ -416,7 +474,10 @@ impl Robot {
             a = self.pending.remove(0);
         }
         for (j, t) in self.target.iter_mut().enumerate() {
-            *t = self.action_centre[j] + self.actuation.action_scale * a[j] as f64;
+            *t = self.action_centre[j] + self.action_scale[j] * a[j] as f64;
+            if let Some(range) = &self.target_range {
+                *t = t.clamp(range[j][0], range[j][1]);
+            }
         }
         if self.draw.push != [0.0; 2] && self.sim.limit.elapsed == self.draw.push_step {
             // The free joint's first two velocities are the root's world-frame x and y.
@@ -424,10 +485,19 @@ impl Robot {
             qvel[0] += self.draw.push[0];
             qvel[1] += self.draw.push[1];
         }
+        if self.kind == ActuatorKind::Position {
+            self.sim.data.ctrl_mut().copy_from_slice(&self.target);
+        }
         for _ in 0..self.sim.frame_skip {
-            self.compute_torques();
-            self.sim.data.ctrl_mut().copy_from_slice(&self.torques);
+            if self.kind == ActuatorKind::Torque {
+                self.compute_torques();
+                self.sim.data.ctrl_mut().copy_from_slice(&self.torques);
+            }
             self.sim.data.step();
+        }
+        if self.kind == ActuatorKind::Position {
+            let n = self.torques.len();
+            self.torques.copy_from_slice(&self.sim.data.actuator_force()[..n]);
         }
     }
 
@@ -512,6 +582,27 @@ impl Robot {
     /// A fresh copy of the base model (what DR starts from), e.g. for viewers.
     pub fn base_model(&self) -> Box<MjModel> {
         own_copy(&self.base)
+    }
+}
+
+/// The kind of every actuator of `model`: motors (gain 1, no bias) or position servos (affine
+/// bias `−kp·q`), not a mix.
+fn actuator_kind(model: &MjModel) -> Result<ActuatorKind, String> {
+    let nu = model.ffi().nu as usize;
+    let kinds: Vec<Option<ActuatorKind>> = (0..nu)
+        .map(|i| {
+            let (gain, bias) = (model.actuator_gainprm()[i], model.actuator_biasprm()[i]);
+            match model.actuator_biastype()[i] {
+                MjtBias::mjBIAS_NONE if gain[0] == 1.0 => Some(ActuatorKind::Torque),
+                MjtBias::mjBIAS_AFFINE if bias[1] == -gain[0] && bias[0] == 0.0 => Some(ActuatorKind::Position),
+                _ => None,
+            }
+        })
+        .collect();
+    match kinds.first() {
+        None => Err("the model has no actuators".into()),
+        Some(Some(k)) if kinds.iter().all(|x| *x == Some(*k)) => Ok(*k),
+        _ => Err("the robot layer needs every actuator to be a motor, or every one a position servo".into()),
     }
 }
 

@@ -164,7 +164,7 @@ fn hold(kp: f64) -> Hold {
     assert_eq!(m.opt().timestep, 0.005);
     let actuation = ActuationConfig { kp, kd: 0.5, ..Default::default() };
     let dr = DomainRandomization { enabled: false, ..Default::default() };
-    let mut robot = Robot::new("go1", m.clone(), actuation, dr, 1000).unwrap();
+    let mut robot = Robot::new("go1", m.clone(), "floor", actuation, dr, 1000).unwrap();
     robot.sim.data.reset_keyframe(home_key(&m)).unwrap();
     robot.sim.data.forward();
     robot.restart();
