@@ -44,6 +44,9 @@ pub struct VecStep {
     pub final_critic_obs: Vec<f32>,
     /// This step's reward terms, `[n_envs, spec.reward_terms.len()]`.
     pub terms: Vec<f64>,
+    /// `Task::episode_metrics` of each env whose episode just ended (read before its reset);
+    /// empty for the others.
+    pub metrics: Vec<Vec<(&'static str, f64)>>,
 }
 
 impl VecEnv {
@@ -146,10 +149,13 @@ impl VecEnv {
         out.final_obs.resize(n * d, 0.0);
         out.final_critic_obs.resize(n * c, 0.0);
         out.terms.resize(n * k, 0.0);
+        out.metrics.resize(n, Vec::new());
         let step_one = |((((env, obs), act), fin), slot): StepArgs| {
             slot.result = env.step(act, obs);
             slot.terms.copy_from_slice(env.last_reward_terms());
+            slot.metrics.clear();
             if slot.result.done() {
+                slot.metrics = env.episode_metrics();
                 fin.copy_from_slice(obs);
                 env.critic_observation(&mut slot.final_critic);
                 env.reset(None, obs);
@@ -185,6 +191,7 @@ impl VecEnv {
             out.terminated[i] = r.terminated;
             out.truncated[i] = r.truncated;
             out.terms[i * k..(i + 1) * k].copy_from_slice(&slot.terms);
+            out.metrics[i].clone_from(&slot.metrics);
             if c > 0 {
                 self.critic_obs[i * c..(i + 1) * c].copy_from_slice(&slot.critic);
                 if r.done() {
@@ -245,6 +252,7 @@ pub struct VecEnvState {
 struct EnvSlot {
     result: crate::StepResult,
     terms: Vec<f64>,
+    metrics: Vec<(&'static str, f64)>,
     critic: Vec<f32>,
     final_critic: Vec<f32>,
 }
@@ -254,6 +262,7 @@ impl EnvSlot {
         Self {
             result: crate::StepResult { reward: 0.0, terminated: false, truncated: false },
             terms: vec![0.0; n_terms],
+            metrics: Vec::new(),
             critic: vec![0.0; critic_dim],
             final_critic: vec![0.0; critic_dim],
         }

@@ -183,13 +183,23 @@ fn task_family(table: &toml::Table) -> Option<String> {
 ///   0.25 at the task's action scale 0.5; at 1.0 every joint is ~0.5 rad off the clip, where
 ///   `exp(−5 Σ Δq²)` pays nothing;
 /// - `handstand`: 0.5, i.e. 0.25 rad; at 0.5 rad of noise per joint and step the robot tumbles
-///   out of the stance within a second and the clipped reward is zero on nearly every step.
+///   out of the stance within a second and the clipped reward is zero on nearly every step;
+/// - `shadow_hand`: IsaacGymEnvs' `ShadowHandPPO.yaml` where it is not a GPU's batch: learning
+///   rate 5e-4 under an adaptive KL of 0.016, no entropy bonus, rewards scaled by 0.01 (its
+///   `scale_value`; a goal pays 250). Its 16384 envs × 8 steps become rsl_rl's 128 × 24.
 pub fn ppo_defaults(family: &str) -> PpoConfig {
     let robotics = |std: f64| PpoConfig { log_std_init: std.ln(), ..PpoConfig::robotics() };
     match family {
         "gymnasium" => PpoConfig::default(),
         "motion_imitation" => robotics(0.25),
         "handstand" => robotics(0.5),
+        "shadow_hand" => PpoConfig {
+            learning_rate: 5e-4,
+            desired_kl: 0.016,
+            ent_coef: 0.0,
+            reward_scale: 0.01,
+            ..PpoConfig::robotics()
+        },
         _ => PpoConfig::robotics(),
     }
 }

@@ -83,6 +83,10 @@ pub struct PpoConfig {
     pub value_activation: Activation,
     /// Initial log standard deviation (SB3 `log_std_init=0.0`).
     pub log_std_init: f64,
+    /// Rewards are multiplied by this before the returns and advantages (rl_games
+    /// `reward_shaper.scale_value`; SB3 and rsl_rl have none: 1). The logged returns are the
+    /// task's own.
+    pub reward_scale: f64,
 }
 
 impl Default for PpoConfig {
@@ -111,6 +115,7 @@ impl Default for PpoConfig {
             value_hidden: vec![64, 64],
             value_activation: Activation::Tanh,
             log_std_init: 0.0,
+            reward_scale: 1.0,
         }
     }
 }
@@ -225,6 +230,7 @@ impl PpoConfig {
             value_activation: Activation::Elu,
             // rsl_rl init_noise_std = 1.0
             log_std_init: 0.0,
+            reward_scale: 1.0,
         }
     }
 
@@ -316,6 +322,10 @@ pub struct IterationMetrics {
     /// finished episodes as `ep_return_mean` (NaN before the first one ends).
     #[serde(flatten)]
     pub reward_terms: BTreeMap<String, f64>,
+    /// `task/<name>`: the task's episode figures (`Task::episode_metrics`: falls, tracking
+    /// errors, goals reached), averaged over the same episodes.
+    #[serde(flatten)]
+    pub task_metrics: BTreeMap<String, f64>,
     /// The method's terms as they enter the loss (weighted: `caps_temporal`, `l2c2_actor`,
     /// `lipsnet_k_loss`, ...) and its statistics (`lipsnet_k_mean`, `sn_sigma`, ...).
     #[serde(flatten)]
@@ -417,6 +427,8 @@ pub struct Trainer {
     /// Domain-randomisation draws of the episodes begun in this iteration (env, named values),
     /// for the observer of [`Trainer::run`] (the run writes them to `randomization.csv`).
     pub new_draws: Vec<(usize, Vec<(String, f64)>)>,
+    /// The names of the task's episode figures, the `task/<name>` columns.
+    metric_columns: Vec<String>,
 }
 
 impl Trainer {
@@ -446,6 +458,12 @@ pub struct EpisodeLog {
     pub running_terms: Vec<f64>,
     #[serde(default)]
     pub recent_terms: std::collections::VecDeque<Vec<f64>>,
+    /// The task's episode figures (`Task::episode_metrics`) of the last 100 finished episodes,
+    /// in the order of `metric_names`.
+    #[serde(default)]
+    pub metric_names: Vec<String>,
+    #[serde(default)]
+    pub recent_metrics: std::collections::VecDeque<Vec<f64>>,
 }
 
 impl EpisodeLog {
@@ -479,6 +497,41 @@ impl EpisodeLog {
             self.running_len[e] = 0;
             running.fill(0.0);
         }
+    }
+
+    /// Keep a finished episode's figures (names fixed by the first episode that has any).
+    fn record_metrics(&mut self, metrics: &[(&'static str, f64)]) {
+        if metrics.is_empty() {
+            return;
+        }
+        if self.metric_names.is_empty() {
+            self.metric_names = metrics.iter().map(|(n, _)| n.to_string()).collect();
+        }
+        let values = self
+            .metric_names
+            .iter()
+            .map(|name| metrics.iter().find(|(n, _)| n == name).map_or(f64::NAN, |(_, v)| *v))
+            .collect();
+        self.recent_metrics.push_back(values);
+        if self.recent_metrics.len() > 100 {
+            self.recent_metrics.pop_front();
+        }
+    }
+
+    /// `task/<name>` means over the recent episodes (NaN values, e.g. a figure an episode did
+    /// not reach, are left out), for the columns `names`.
+    fn metric_means(&self, names: &[String]) -> BTreeMap<String, f64> {
+        names
+            .iter()
+            .map(|name| {
+                let i = self.metric_names.iter().position(|n| n == name);
+                let values: Vec<f64> = i
+                    .map(|i| self.recent_metrics.iter().map(|m| m[i]).filter(|v| v.is_finite()).collect())
+                    .unwrap_or_default();
+                let mean = if values.is_empty() { f64::NAN } else { values.iter().sum::<f64>() / values.len() as f64 };
+                (format!("task/{name}"), mean)
+            })
+            .collect()
     }
 
     /// `reward/<term>` means over the recent episodes.
@@ -554,6 +607,8 @@ impl Trainer {
         let env_seeds: Vec<u64> = (0..cfg.n_envs).map(|i| seeds::train_env_seed(seed, i)).collect();
         env.reset(&env_seeds);
         let (n, n_terms) = (cfg.n_envs, env.spec().reward_terms.len());
+        // The columns of the task's figures, fixed now so every row of metrics.csv has them.
+        let metric_columns = env.tasks()[0].episode_metrics().iter().map(|(name, _)| name.to_string()).collect();
         Ok(Self {
             cfg,
             method,
@@ -565,6 +620,7 @@ impl Trainer {
             iteration: 0,
             episodes: EpisodeLog::new(n, n_terms),
             new_draws: Vec::new(),
+            metric_columns,
         })
     }
 
@@ -651,7 +707,7 @@ impl Trainer {
             // Bootstrap time-limit truncations with V(final obs), as SB3 does.
             let truncated: Vec<usize> =
                 (0..n_envs).filter(|&e| step_out.truncated[e] && !step_out.terminated[e]).collect();
-            let mut rewards = step_out.rewards.clone();
+            let mut rewards: Vec<f64> = step_out.rewards.iter().map(|r| r * self.cfg.reward_scale).collect();
             // The successors in network units, with this step's statistics.
             let final_obs = self.policy.normalize_obs(&step_out.final_obs);
             let next_env_obs = self.policy.normalize_obs(&self.env.obs);
@@ -672,6 +728,9 @@ impl Trainer {
                 let done = step_out.terminated[e] || step_out.truncated[e];
                 let k = spec.reward_terms.len();
                 self.episodes.record(e, step_out.rewards[e], &step_out.terms[e * k..(e + 1) * k], done);
+                if done {
+                    self.episodes.record_metrics(&step_out.metrics[e]);
+                }
                 if done {
                     let draw = self.env.tasks()[e].randomization();
                     if !draw.is_empty() {
@@ -883,6 +942,7 @@ impl Trainer {
             fps: ro.rewards.len() as f64 / start.elapsed().as_secs_f64(),
             physics_warnings,
             reward_terms: self.episodes.term_means(self.env.spec().reward_terms),
+            task_metrics: self.episodes.metric_means(&self.metric_columns),
             method: means,
         };
         let named = [("policy_loss", m.policy_loss), ("value_loss", m.value_loss), ("loss", m.loss)];
