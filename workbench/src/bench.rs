@@ -52,7 +52,9 @@ pub const QUADRUPED_TASKS: [&str; 3] = ["velocity", "handstand", "imitation"];
 pub const ROBOTICS_QUICK_STEPS: usize = 250_000;
 
 /// Named sweeps. `quick`: Pendulum, the eight methods, two seeds, the paper's 150k steps
-/// (about 5 minutes on 2 cores). `robotics_quick`: the quadruped tasks, Vanilla and
+/// (about 5 minutes on 2 cores). `gymnasium`: every Gymnasium-family task (Pendulum, Reacher,
+/// Ant, Lunar), the eight methods, three seeds, the paper's budgets and 100 evaluation
+/// episodes per seed (the protocol of `results/gymnasium/`; a few hours on 2 cores). `robotics_quick`: the quadruped tasks, Vanilla and
 /// LipsNet+L2C2, one seed, [`ROBOTICS_QUICK_STEPS`] each (about an hour on 2 cores), each cell
 /// deployed too. `paper`: every registered task at the paper's budgets, 9 seeds.
 pub fn preset(name: &str) -> Result<Sweep> {
@@ -64,6 +66,14 @@ pub fn preset(name: &str) -> Result<Sweep> {
             seeds: vec![0, 1],
             budgets: BTreeMap::new(),
             eval_episodes: 20,
+            set: Vec::new(),
+        }),
+        "gymnasium" => Ok(Sweep {
+            methods,
+            tasks: tasks::registry().iter().filter(|t| t.family == "gymnasium").map(|t| t.name.to_string()).collect(),
+            seeds: vec![0, 1, 2],
+            budgets: BTreeMap::new(),
+            eval_episodes: 100,
             set: Vec::new(),
         }),
         "robotics_quick" => Ok(Sweep {
@@ -83,7 +93,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             eval_episodes: 1000,
             set: Vec::new(),
         }),
-        other => bail!("unknown sweep preset '{other}'; presets: quick, robotics_quick, paper"),
+        other => bail!("unknown sweep preset '{other}'; presets: quick, gymnasium, robotics_quick, paper"),
     }
 }
 
@@ -503,7 +513,10 @@ mod tests {
         for t in tasks::registry() {
             assert_eq!(p.budget(t.name), t.paper_steps, "{}", t.name);
         }
-        assert!(p.budget("ant") == 400_000 && p.budget("pendulum") == 150_000);
+        assert!(p.budget("ant") == 400_000 && p.budget("pendulum") == 150_000 && p.budget("lunar") == 400_000);
+        let g = preset("gymnasium").unwrap();
+        assert_eq!(g.tasks, ["pendulum", "reacher", "ant", "lunar"].map(String::from).to_vec());
+        assert_eq!((g.methods.len(), g.seeds.len(), g.eval_episodes), (8, 3, 100));
         assert_eq!(p.methods, PAPER_METHODS.map(String::from).to_vec());
         assert!(preset("fast").is_err());
         let r = preset("robotics_quick").unwrap();

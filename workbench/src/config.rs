@@ -186,7 +186,10 @@ fn task_family(table: &toml::Table) -> Option<String> {
 ///   out of the stance within a second and the clipped reward is zero on nearly every step;
 /// - `shadow_hand`: IsaacGymEnvs' `ShadowHandPPO.yaml` where it is not a GPU's batch: learning
 ///   rate 5e-4 under an adaptive KL of 0.016, no entropy bonus, rewards scaled by 0.01 (its
-///   `scale_value`; a goal pays 250). Its 16384 envs × 8 steps become rsl_rl's 128 × 24.
+///   `scale_value`; a goal pays 250). Its 16384 envs × 8 steps in minibatches of 32768 become
+///   256 × 16 in 2 minibatches of 2048: with rsl_rl's 128 × 24 in 4 of 768 the gradient noise
+///   alone moved the 20-D Gaussian by KL 0.025 per update at the 1e-5 floor of the adaptive
+///   rate, which sat there; minibatches of 2048 let it settle at ~1.5e-4 (probe runs, seed 0).
 pub fn ppo_defaults(family: &str) -> PpoConfig {
     let robotics = |std: f64| PpoConfig { log_std_init: std.ln(), ..PpoConfig::robotics() };
     match family {
@@ -198,6 +201,10 @@ pub fn ppo_defaults(family: &str) -> PpoConfig {
             desired_kl: 0.016,
             ent_coef: 0.0,
             reward_scale: 0.01,
+            n_envs: 256,
+            n_steps: 16,
+            batch_size: 256 * 16 / 2,
+            num_minibatches: Some(2),
             ..PpoConfig::robotics()
         },
         _ => PpoConfig::robotics(),

@@ -172,7 +172,8 @@ enum Command {
     },
     /// Train a sweep of methods × tasks × seeds in parallel (crash-safe: rerun to resume), then report.
     Bench {
-        /// A named sweep: quick (Pendulum, 8 methods, 2 seeds), robotics_quick (the quadruped tasks,
+        /// A named sweep: quick (Pendulum, 8 methods, 2 seeds), gymnasium (Pendulum, Reacher, Ant and
+        /// Lunar, 8 methods, 3 seeds, 100 evaluation episodes), robotics_quick (the quadruped tasks,
         /// Vanilla and LipsNet+L2C2, 1 seed, ~1 h, each cell also deployed) or paper (every task,
         /// paper budgets, 9 seeds; meant for --backend slurm).
         #[arg(long, conflicts_with = "sweep", required_unless_present = "sweep")]
