@@ -85,3 +85,41 @@ fn the_leg_motors_hold_the_legs_at_their_limits_on_the_ground() {
     assert!(s[0] == 0.0 && s[1] > 0.0 && s[2] > 0.0, "contacts hull/right/left {s:?}");
     assert!(q[1] > 0.5, "the hull stays above the ground: origin z {}", q[1]);
 }
+
+/// A hard landing on a 15° slope, measured on Box2D (Gymnasium's LunarLanderContinuous-v3 with
+/// its terrain replaced by the slope, the lander dropped level from 1.2 m above it at x = 10,
+/// engines off; results/lunar/box2d_check.md): the impact folds the legs past their limits by at
+/// most 0.29 and 0.34 rad (the 40 N·m motors give way), the hull touches, and the lander slides
+/// down the slope (tan 15° > the legs' friction 0.14), about 6 m in 3 s. The model must do the
+/// same: the motors' torque limit, not only the joint limits, carries a landing.
+#[test]
+fn a_hard_landing_on_a_slope_folds_the_legs_as_box2d_s() {
+    let m = model();
+    let mut sloped = MjModel::clone(&m);
+    let slope = 15f64.to_radians().tan();
+    let adr = sloped.hfield_adr()[0] as usize;
+    let data = &mut sloped.hfield_data_mut()[adr..adr + 22];
+    for row in data.chunks_mut(11) {
+        for (c, h) in row.iter_mut().enumerate() {
+            *h = ((1.0 + 2.0 * c as f64 * slope) / 6.666667) as f32;
+        }
+    }
+    let mut d = MjData::new(Arc::new(sloped));
+    let ground = 1.0 + 10.0 * slope;
+    d.qpos_mut().copy_from_slice(&[10.0, ground + 1.2, 0.0, 0.4, -0.4]);
+    d.ctrl_mut().copy_from_slice(&[-0.3, 0.3]);
+    let (mut fold, mut hull_touched) = ([0.0f64; 2], false);
+    for _ in 0..1500 {
+        d.step();
+        let q = d.qpos();
+        fold = [fold[0].max(q[3] - 0.4), fold[1].max(-0.4 - q[4])];
+        hull_touched |= d.sensordata()[0] > 0.0;
+    }
+    let q = d.qpos();
+    println!("15° slope: folds {fold:?} rad (Box2D 0.29, 0.34), hull touched {hull_touched}, slid to x {:.2}", q[0]);
+    for (ours, box2d) in fold.iter().zip([0.29, 0.34]) {
+        assert!((ours - box2d).abs() < 0.1, "legs fold by {fold:?} rad; Box2D 0.29, 0.34");
+    }
+    assert!(hull_touched, "the hull touches, as on Box2D");
+    assert!((3.0..8.0).contains(&(10.0 - q[0])), "slides {:.2} m down the slope in 3 s (Box2D 6.3)", 10.0 - q[0]);
+}

@@ -1,0 +1,39 @@
+"""Shared helpers for results/lunar/box2d_check.md: run deterministic episodes of a policy on
+Gymnasium's Box2D LunarLanderContinuous-v3 and classify each episode's ending."""
+import numpy as np
+import gymnasium as gym
+
+
+def run_episode(env, act, seed):
+    """One episode on reset(seed=seed); act(obs) -> action (already clipped to [-1, 1]).
+    Returns dict(ret, len, outcome) with outcome in landed / crash / out / timeout."""
+    obs, _ = env.reset(seed=seed)
+    ret, n = 0.0, 0
+    while True:
+        obs, r, term, trunc, _ = env.step(act(obs))
+        ret += float(r)
+        n += 1
+        if term or trunc:
+            break
+    u = env.unwrapped
+    if trunc and not term:
+        outcome = "timeout"
+    elif r == 100:
+        outcome = "landed"
+    elif u.game_over:
+        outcome = "crash"
+    else:
+        outcome = "out"  # |x| >= 1 (flew off the screen), also -100
+    return dict(seed=seed, ret=ret, len=n, outcome=outcome, last_reward=float(r))
+
+
+def evaluate(act, episodes=100):
+    env = gym.make("LunarLanderContinuous-v3")
+    return [run_episode(env, act, k) for k in range(episodes)]
+
+
+def summary(eps):
+    r = np.array([e["ret"] for e in eps])
+    c = {k: sum(e["outcome"] == k for e in eps) for k in ("landed", "crash", "out", "timeout")}
+    return dict(mean=float(r.mean()), sd=float(r.std()), median=float(np.median(r)),
+                mean_len=float(np.mean([e["len"] for e in eps])), **c)

@@ -1,0 +1,58 @@
+"""Policy transfer: our trained lunar policies (model.safetensors, plain tanh MLP 8-64-64-2)
+ported to numpy, checked against the Rust policy means dumped by
+workbench/examples/lunar_actions.rs, then evaluated on Box2D LunarLanderContinuous-v3 over
+100 deterministic episodes (reset seeds 0..99).
+Usage: python transfer.py RUNS_DIR RUST_DUMP_DIR OUTDIR"""
+import json, sys
+import numpy as np
+from safetensors.numpy import load_file
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+from box2d_common import evaluate, summary
+
+runs, dumps, out = sys.argv[1:4]
+
+
+def load_policy(path):
+    w = load_file(path)
+    W = [w[f"actor.{k}.weight"].astype(np.float32) for k in ("0", "1", "out")]
+    b = [w[f"actor.{k}.bias"].astype(np.float32) for k in ("0", "1", "out")]
+
+    def mean(obs):
+        x = np.asarray(obs, dtype=np.float32)
+        x = np.tanh(x @ W[0].T + b[0])
+        x = np.tanh(x @ W[1].T + b[1])
+        return x @ W[2].T + b[2]
+    return mean, sorted(w.keys())
+
+
+report = {}
+for s in range(3):
+    mean, keys = load_policy(f"{runs}/s{s}/model.safetensors")
+    d = json.load(open(f"{dumps}/rust_s{s}.json"))
+    fx = np.abs(mean(np.array(d["fixed_obs"])) - np.array(d["fixed_mean"])).max()
+    tr = max(np.abs(mean(np.array(t["obs"])) - np.array(t["mean"])).max() for t in d["trajectories"])
+    n_tr = sum(len(t["obs"]) for t in d["trajectories"])
+    ours = d["episodes"]
+    ours_out = {k: 0 for k in ("landed", "crash", "timeout", "other")}
+    for e in ours:
+        if e["len"] >= 1000:
+            ours_out["timeout"] += 1
+        elif e["last_reward"] == 100:
+            ours_out["landed"] += 1
+        elif e["last_reward"] == -100:
+            ours_out["crash"] += 1   # hull contact or |x| >= 1
+        else:
+            ours_out["other"] += 1
+    r_ours = np.array([e["ret"] for e in ours])
+    eval_json = json.load(open(f"{runs}/s{s}/eval.json"))
+    assert np.allclose(r_ours, eval_json["returns"]), "dump does not reproduce eval.json"
+    eps = evaluate(lambda o: np.clip(mean(o), -1.0, 1.0))
+    sb = summary(eps)
+    report[s] = dict(
+        keys=keys, port_max_abs_diff_fixed=float(fx), port_max_abs_diff_traj=float(tr), traj_steps=n_tr,
+        replay_max_abs_ret_diff=float(max(abs(e["ret"] - e["replay_ret"]) for e in ours)),
+        ours=dict(mean=float(r_ours.mean()), sd=float(r_ours.std()), median=float(np.median(r_ours)),
+                  mean_len=float(np.mean([e["len"] for e in ours])), **ours_out),
+        box2d=sb)
+    json.dump(dict(summary=report[s], episodes=eps), open(f"{out}/transfer_s{s}.json", "w"))
+    print(s, json.dumps(report[s]))
