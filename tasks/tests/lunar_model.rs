@@ -86,12 +86,13 @@ fn the_leg_motors_hold_the_legs_at_their_limits_on_the_ground() {
     assert!(q[1] > 0.5, "the hull stays above the ground: origin z {}", q[1]);
 }
 
-/// A hard landing on a 15° slope, measured on Box2D (Gymnasium's LunarLanderContinuous-v3 with
-/// its terrain replaced by the slope, the lander dropped level from 1.2 m above it at x = 10,
-/// engines off; results/lunar/box2d_check.md): the impact folds the legs past their limits by at
-/// most 0.29 and 0.34 rad (the 40 N·m motors give way), the hull touches, and the lander slides
-/// down the slope (tan 15° > the legs' friction 0.14), about 6 m in 3 s. The model must do the
-/// same: the motors' torque limit, not only the joint limits, carries a landing.
+/// A hard landing on a 15° slope, measured on Box2D (`results/lunar/scripts/slope_drop.py`:
+/// Gymnasium's LunarLanderContinuous-v3 with its terrain replaced by the slope, two seconds
+/// without gravity so the motors bring the legs onto their limits, then the lander dropped level
+/// from 1.2 m above the slope at x = 10, engines off): the impact folds the legs past their
+/// limits by at most 0.19 and 0.37 rad (the 40 N·m motors give way), the hull touches, and the
+/// lander slides down the slope (tan 15° > the legs' friction 0.14), 6.2 m in 3 s. The model must
+/// do the same: the motors' torque limit, not only the joint limits, carries a landing.
 #[test]
 fn a_hard_landing_on_a_slope_folds_the_legs_as_box2d_s() {
     let m = model();
@@ -116,10 +117,10 @@ fn a_hard_landing_on_a_slope_folds_the_legs_as_box2d_s() {
         hull_touched |= d.sensordata()[0] > 0.0;
     }
     let q = d.qpos();
-    println!("15° slope: folds {fold:?} rad (Box2D 0.29, 0.34), hull touched {hull_touched}, slid to x {:.2}", q[0]);
-    for (ours, box2d) in fold.iter().zip([0.29, 0.34]) {
-        assert!((ours - box2d).abs() < 0.1, "legs fold by {fold:?} rad; Box2D 0.29, 0.34");
+    println!("15° slope: folds {fold:?} rad (Box2D 0.19, 0.37), hull touched {hull_touched}, slid to x {:.2}", q[0]);
+    for (ours, box2d) in fold.iter().zip([0.19, 0.37]) {
+        assert!((ours - box2d).abs() < 0.1, "legs fold by {fold:?} rad; Box2D 0.19, 0.37");
     }
     assert!(hull_touched, "the hull touches, as on Box2D");
-    assert!((3.0..8.0).contains(&(10.0 - q[0])), "slides {:.2} m down the slope in 3 s (Box2D 6.3)", 10.0 - q[0]);
+    assert!((3.0..8.0).contains(&(10.0 - q[0])), "slides {:.2} m down the slope in 3 s (Box2D 6.2)", 10.0 - q[0]);
 }
