@@ -459,11 +459,12 @@ pub struct EpisodeLog {
     #[serde(default)]
     pub recent_terms: std::collections::VecDeque<Vec<f64>>,
     /// The task's episode figures (`Task::episode_metrics`) of the last 100 finished episodes,
-    /// in the order of `metric_names`.
+    /// in the order of `metric_names`; `None` for a figure the episode did not reach (NaN, which
+    /// JSON cannot hold).
     #[serde(default)]
     pub metric_names: Vec<String>,
     #[serde(default)]
-    pub recent_metrics: std::collections::VecDeque<Vec<f64>>,
+    pub recent_metrics: std::collections::VecDeque<Vec<Option<f64>>>,
 }
 
 impl EpisodeLog {
@@ -510,7 +511,7 @@ impl EpisodeLog {
         let values = self
             .metric_names
             .iter()
-            .map(|name| metrics.iter().find(|(n, _)| n == name).map_or(f64::NAN, |(_, v)| *v))
+            .map(|name| metrics.iter().find(|(n, _)| n == name).map(|(_, v)| *v).filter(|v| v.is_finite()))
             .collect();
         self.recent_metrics.push_back(values);
         if self.recent_metrics.len() > 100 {
@@ -525,9 +526,8 @@ impl EpisodeLog {
             .iter()
             .map(|name| {
                 let i = self.metric_names.iter().position(|n| n == name);
-                let values: Vec<f64> = i
-                    .map(|i| self.recent_metrics.iter().map(|m| m[i]).filter(|v| v.is_finite()).collect())
-                    .unwrap_or_default();
+                let values: Vec<f64> =
+                    i.map(|i| self.recent_metrics.iter().filter_map(|m| m[i]).collect()).unwrap_or_default();
                 let mean = if values.is_empty() { f64::NAN } else { values.iter().sum::<f64>() / values.len() as f64 };
                 (format!("task/{name}"), mean)
             })
@@ -1075,6 +1075,27 @@ fn shuffle(x: &mut [usize], rng: &mut Rng) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn episode_figures_average_over_the_recent_episodes_and_survive_a_checkpoint() {
+        let mut log = EpisodeLog::new(1, 0);
+        let columns = vec!["fall".to_string(), "vx_error".to_string()];
+        log.record_metrics(&[("fall", 1.0), ("vx_error", f64::NAN)]);
+        log.record_metrics(&[("fall", 0.0), ("vx_error", 0.3)]);
+        log.record_metrics(&[]);
+        let means = log.metric_means(&columns);
+        // A figure an episode did not reach (NaN) is left out of its mean, not averaged as 0.
+        assert_eq!((means["task/fall"], means["task/vx_error"]), (0.5, 0.3));
+        for _ in 0..150 {
+            log.record_metrics(&[("fall", 0.0), ("vx_error", 0.1)]);
+        }
+        assert_eq!(log.recent_metrics.len(), 100, "the last 100 episodes, as the returns");
+        assert_eq!(log.metric_means(&columns)["task/fall"], 0.0);
+        let json = serde_json::to_string(&log).unwrap();
+        assert_eq!(serde_json::from_str::<EpisodeLog>(&json).unwrap(), log, "NaN-free in a checkpoint");
+        let empty = EpisodeLog::new(1, 0).metric_means(&columns);
+        assert!(empty["task/fall"].is_nan(), "NaN before the first episode ends");
+    }
 
     #[test]
     fn gae_matches_a_hand_computed_case_and_cuts_at_done() {
