@@ -233,6 +233,8 @@ impl Default for ShadowHandConfig {
 
 /// IsaacGymEnvs' `ShadowHand.yaml` randomisation ranges, off by default as there.
 pub fn hand_dr_defaults() -> DomainRandomization {
+    // The quadrupeds' base-state noise and contact flips have nothing to act on here.
+    let none = 0.0;
     DomainRandomization {
         enabled: false,
         action_noise: 0.05,
@@ -240,15 +242,13 @@ pub fn hand_dr_defaults() -> DomainRandomization {
         kp_scale: [0.75, 1.5],
         kd_scale: [0.3, 3.0],
         friction: [0.7, 1.3],
-        com_offset: 0.0,
-        gravity_noise: 0.0,
-        lin_vel_noise: 0.0,
-        ang_vel_noise: 0.0,
         joint_pos_noise: 0.002,
         joint_vel_noise: 0.002,
-        contact_flip: 0.0,
-        push_velocity: [0.0, 0.0],
-        push_at_s: [0.0, 0.0],
+        gravity_noise: none,
+        lin_vel_noise: none,
+        ang_vel_noise: none,
+        contact_flip: none,
+        ..DomainRandomization::default()
     }
 }
 

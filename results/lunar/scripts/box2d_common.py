@@ -2,6 +2,15 @@
 Gymnasium's Box2D LunarLanderContinuous-v3 and classify each episode's ending."""
 import numpy as np
 import gymnasium as gym
+from safetensors.numpy import load_file
+
+
+def policy(path):
+    """The workbench's deterministic 64-64 tanh actor from its model.safetensors, in numpy."""
+    w = load_file(path)
+    W = [w[f"actor.{k}.weight"] for k in ("0", "1", "out")]
+    b = [w[f"actor.{k}.bias"] for k in ("0", "1", "out")]
+    return lambda x: np.clip(np.tanh(np.tanh(x @ W[0].T + b[0]) @ W[1].T + b[1]) @ W[2].T + b[2], -1, 1)
 
 
 def run_episode(env, act, seed):

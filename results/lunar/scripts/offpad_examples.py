@@ -4,15 +4,8 @@ Usage: python offpad_examples.py RUNS_DIR RUST_DUMP_DIR (touchdown_diag.json in 
 import json, sys
 import numpy as np
 import gymnasium as gym
-from safetensors.numpy import load_file
+from box2d_common import policy
 runs, dumps = sys.argv[1:3]
-
-
-def policy(path):
-    w = load_file(path)
-    W = [w[f"actor.{k}.weight"] for k in ("0", "1", "out")]
-    b = [w[f"actor.{k}.bias"] for k in ("0", "1", "out")]
-    return lambda x: np.clip(np.tanh(np.tanh(x @ W[0].T + b[0]) @ W[1].T + b[1]) @ W[2].T + b[2], -1, 1)
 
 
 act = policy(f"{runs}/s1/model.safetensors")

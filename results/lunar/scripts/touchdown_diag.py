@@ -6,18 +6,11 @@ Usage: python touchdown_diag.py RUNS_DIR RUST_DUMP_DIR OUTDIR"""
 import json, sys
 import numpy as np
 import gymnasium as gym
-from safetensors.numpy import load_file
+from box2d_common import policy
 
 runs, dumps, out = sys.argv[1:4]
 # obs scale factors: vx*(W/2)/FPS = 0.2*vx... obs[2] = vx*10/50 -> vx = obs[2]*5; obs[3] = vy*6.667/50 -> vy = obs[3]*7.5
 VX, VY, W_ = 5.0, 7.5, 1 / 0.4  # angular: obs[5] = 20*w/50 -> w = obs[5]*2.5
-
-
-def policy(path):
-    w = load_file(path)
-    W = [w[f"actor.{k}.weight"] for k in ("0", "1", "out")]
-    b = [w[f"actor.{k}.bias"] for k in ("0", "1", "out")]
-    return lambda x: np.clip(np.tanh(np.tanh(x @ W[0].T + b[0]) @ W[1].T + b[1]) @ W[2].T + b[2], -1, 1)
 
 
 def box2d_traj(act, seed, env):
