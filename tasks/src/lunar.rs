@@ -10,14 +10,19 @@
 //!    constraints, where Box2D has a velocity constraint and hard limits.
 //! 3. The legs are generalised coordinates: the joints never separate and Box2D's initial leg
 //!    snap (from ±0.05 rad onto the limit) is absent; the legs start at their limits.
-//! 4. Engines act as Box2D's `ApplyLinearImpulse` on the hull alone ([`apply_hull_impulse`]):
-//!    the legs keep their absolute spin, and the joint then carries them along.
+//! 4. Each engine's impulse (Box2D's `ApplyLinearImpulse` on the hull) is delivered as a force
+//!    and torque on the hull over the control step that follows, so MuJoCo's contacts resist it
+//!    substep by substep, as Box2D's solver does within its step. Written straight into the
+//!    hull's velocity instead, it left a grounded lander spinning after every side-engine step
+//!    (soft contacts answer a velocity jump only over their 0.02 s time constant): trained
+//!    landers then tipped onto the hull or never slept, and 9 seeds scored 29 against 94
+//!    (results/lunar/NOTES.md). In free flight the two differ by half a step of Δv.
 //! 5. Box2D puts a still island to sleep; MuJoCo has no islands, so sleep is emulated
 //!    ([`SLEEP_STEPS`] still control steps of all three bodies, by Box2D's thresholds).
 //! 6. Friction: MuJoCo takes the larger coefficient of a pair, Box2D the geometric mean, so the
 //!    legs carry √(0.1·0.2) (models/lunar.xml).
 //! 7. The random streams differ (terrain, push, dispersion): statistics match, trajectories do
-//!    not. Gymnasium's heuristic lander scores 278.5 ± 16.9 here against 284.5 ± 17.0 on Box2D
+//!    not. Gymnasium's heuristic lander scores 283.3 ± 17.5 here against 284.5 ± 17.0 on Box2D
 //!    over 50 episodes (tasks.md §1.4.2; `tests/lunar.rs` checks it).
 
 use crate::mujoco_env::{Physics, Sim, sensor_adr, shared_model};
@@ -134,10 +139,9 @@ fn cross(r: V2, p: V2) -> f64 {
 pub struct Lunar {
     sim: Sim,
     spec: TaskSpec,
-    /// Hull mass, its centroid in the hull frame and its inertia about the centroid.
-    hull_mass: f64,
+    hull_body: usize,
+    /// The hull's centroid in its own frame.
     hull_com: V2,
-    hull_inertia: f64,
     /// Each leg's centroid in its own frame (right, left).
     leg_com: [V2; 2],
     hfield_adr: usize,
@@ -176,9 +180,8 @@ impl Lunar {
             reason: "the model has no height field 'terrain'".into(),
         })?;
         let this = Self {
-            hull_mass: m.body_mass()[hull],
             hull_com: planar(hull),
-            hull_inertia: in_plane_inertia(m, hull),
+            hull_body: hull,
             leg_com: legs.map(planar),
             hfield_adr: m.hfield_adr()[terrain_id] as usize,
             contact,
@@ -213,6 +216,24 @@ impl Lunar {
         self.still_steps >= SLEEP_STEPS
     }
 
+    /// Replace the terrain by these eleven heights (tests and inspection: a fixed slope).
+    pub fn set_terrain(&mut self, heights: [f64; CHUNKS]) {
+        self.terrain = heights;
+        self.write_terrain();
+        self.sim.data.forward();
+    }
+
+    /// Put the lander level at rest with its origin at `(x, z)` and its legs on their limits,
+    /// and start the episode's bookkeeping afresh (tests and inspection).
+    pub fn place(&mut self, x: f64, z: f64) {
+        let qvel = vec![0.0; self.sim.init_qvel.len()];
+        self.sim.set_state(&[x, z, 0.0, 0.4, -0.4], &qvel);
+        self.prev_shaping = None;
+        self.game_over = false;
+        self.still_steps = 0;
+        self.sim.limit.restart();
+    }
+
     fn write_terrain(&mut self) {
         let (adr, ncol) = (self.hfield_adr, CHUNKS);
         // SAFETY: only height values change; sizes and addresses stay as compiled.
@@ -238,26 +259,6 @@ impl Lunar {
         ([origin[0] + r[0], origin[1] + r[1]], point_velocity(v, w, r))
     }
 
-    /// Box2D's `ApplyLinearImpulse(p, point)` on the hull alone: the centroid's velocity changes
-    /// by p/m and the spin by (r × p)/I; the legs keep their absolute spin, so their hinge rates
-    /// lose the hull's Δω.
-    pub fn apply_hull_impulse(&mut self, p: V2, point: V2) {
-        let (_, theta, _, w) = self.hull_state();
-        let (centroid, v_com) = self.hull_centroid();
-        let r = [point[0] - centroid[0], point[1] - centroid[1]];
-        let dw = cross(r, p) / self.hull_inertia;
-        let v_com = [v_com[0] + p[0] / self.hull_mass, v_com[1] + p[1] / self.hull_mass];
-        let w = w + dw;
-        let r_com = rotate(theta, self.hull_com);
-        let v_origin = point_velocity(v_com, w, [-r_com[0], -r_com[1]]);
-        let qvel = self.sim.data.qvel_mut();
-        qvel[0] = v_origin[0];
-        qvel[1] = v_origin[1];
-        qvel[2] = w;
-        qvel[3] -= dw;
-        qvel[4] -= dw;
-    }
-
     /// Fire the engines as Gymnasium does (impulses at dispersed points, the side engine's
     /// point with Gymnasium's documented sign slip). The dispersion is drawn every step.
     fn fire_engines(&mut self, t: &Throttle) {
@@ -270,7 +271,7 @@ impl Lunar {
             let ox = tip[0] * along + side[0] * d[1];
             let oy = -tip[1] * along - side[1] * d[1];
             let p = [-ox * MAIN_ENGINE_POWER * t.main, -oy * MAIN_ENGINE_POWER * t.main];
-            self.apply_hull_impulse(p, [origin[0] + ox, origin[1] + oy]);
+            self.push_hull(p, [origin[0] + ox, origin[1] + oy]);
         }
         if t.side > 0.0 {
             let across = 3.0 * d[1] + t.side_direction * SIDE_ENGINE_AWAY / SCALE;
@@ -278,8 +279,23 @@ impl Lunar {
             let oy = -tip[1] * d[0] - side[1] * across;
             let point = [origin[0] + ox - tip[0] * 17.0 / SCALE, origin[1] + oy + tip[1] * SIDE_ENGINE_HEIGHT / SCALE];
             let p = [-ox * SIDE_ENGINE_POWER * t.side, -oy * SIDE_ENGINE_POWER * t.side];
-            self.apply_hull_impulse(p, point);
+            self.push_hull(p, point);
         }
+    }
+
+    /// Deliver impulse `p` at `point` over the coming control step, as a force and torque on the
+    /// hull's centroid (`xfrc_applied`), so that the contacts resist it substep by substep as
+    /// Box2D's solver does within its step.
+    fn push_hull(&mut self, p: V2, point: V2) {
+        let (centroid, _) = self.hull_centroid();
+        let r = [point[0] - centroid[0], point[1] - centroid[1]];
+        let dt = SUBSTEPS as f64 * self.sim.model().opt().timestep;
+        let hull = self.hull_body;
+        let f = &mut self.sim.data.xfrc_applied_mut()[hull];
+        f[0] += p[0] / dt;
+        f[2] += p[1] / dt;
+        // A counter-clockwise torque in the x–z view points along −y.
+        f[4] -= cross(r, p) / dt;
     }
 
     /// Run the substeps; a hull contact in any of them ends the game, as Box2D's listener does.
@@ -289,6 +305,7 @@ impl Lunar {
             self.sim.data.step();
             self.game_over |= self.sim.data.sensordata()[self.contact[0]] > 0.0;
         }
+        self.sim.data.xfrc_applied_mut()[self.hull_body] = [0.0; 6];
     }
 
     /// Box2D's sleep test on the hull and both legs: every centroid slower than 1 cm/s and every
@@ -351,15 +368,6 @@ impl Lunar {
     }
 }
 
-/// A body's inertia about the plane's normal (world y) through its centroid.
-fn in_plane_inertia(m: &MjModel, body: usize) -> f64 {
-    let [w, x, y, z] = m.body_iquat()[body];
-    let diag = m.body_inertia()[body];
-    // Row y of the rotation from the principal frame to the body frame.
-    let r_y = [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)];
-    (0..3).map(|k| r_y[k] * r_y[k] * diag[k]).sum()
-}
-
 impl Task for Lunar {
     fn spec(&self) -> &TaskSpec {
         &self.spec
@@ -380,7 +388,7 @@ impl Task for Lunar {
             self.sim.rng.random_range(-INITIAL_RANDOM..INITIAL_RANDOM) / FPS,
         ];
         let (centroid, _) = self.hull_centroid();
-        self.apply_hull_impulse(push, centroid);
+        self.push_hull(push, centroid);
         self.prev_shaping = None;
         self.game_over = false;
         self.still_steps = 0;

@@ -170,3 +170,43 @@ fn a_lander_at_rest_sleeps_after_half_a_second() {
         }
     }
 }
+
+/// A lander at rest on a 6° slope while a side engine fires, against the same scene on Box2D
+/// (`results/lunar/scripts/slope_rest.py 6 0.66 1`: placed level 0.66 m above the slope at x = 10
+/// with its legs on their limits, 100 steps engines off, then 150 steps of a1 = +1). Box2D: both
+/// legs down in 150 of 150 steps, the hull at 0.104 rad spinning at most 0.0024 rad/s, and the
+/// lander slides 0.083 m up the slope. Engine impulses written straight into the hull's velocity
+/// (the first version) gave 139 of 150, 0.072 rad/s and 0.193 m, as MuJoCo's soft contacts
+/// answer a velocity jump only over their 0.02 s time constant; landers trained on that tipped
+/// over or never slept (results/lunar/NOTES.md). Delivered as forces: 146, 0.035 and 0.089.
+#[test]
+fn a_side_engine_firing_on_a_slope_slides_the_lander_as_box2d_s() {
+    let mut env = Lunar::new().unwrap();
+    env.reset_obs(Some(0));
+    let slope = 6f64.to_radians().tan();
+    env.set_terrain(std::array::from_fn(|c| 1.0 + 2.0 * c as f64 * slope));
+    env.place(10.0, 1.0 + 10.0 * slope + 0.66);
+    for _ in 0..100 {
+        let (_, _, terminated, _) = env.step_obs(&[-1.0, 0.0]);
+        assert!(!terminated, "the lander settles on the slope");
+    }
+    let q = |env: &Lunar| env.physics().unwrap().qpos().to_vec();
+    let (x0, th0) = (q(&env)[0], q(&env)[2]);
+    assert!((th0 - 0.104).abs() < 0.02, "resting tilt {th0} (Box2D 0.104)");
+    let (mut both_down, mut max_spin) = (0, 0f64);
+    for _ in 0..150 {
+        let (obs, _, terminated, _) = env.step_obs(&[-1.0, 1.0]);
+        assert!(!terminated, "no crash");
+        both_down += (obs[6] > 0.0 && obs[7] > 0.0) as usize;
+        max_spin = max_spin.max((obs[5] as f64 * 2.5).abs());
+    }
+    let (x1, th1) = (q(&env)[0], q(&env)[2]);
+    println!(
+        "side engine on 6°: both legs down {both_down}/150, max spin {max_spin:.4} rad/s, slid {:.3} m, tilt {th0:.3} -> {th1:.3}",
+        x1 - x0
+    );
+    assert!(both_down >= 143, "both legs stay down: {both_down}/150 steps (Box2D 150)");
+    assert!(max_spin < 0.05, "little spin after a step: {max_spin} rad/s (Box2D 0.0024)");
+    assert!((th1 - th0).abs() < 0.01, "the tilt holds: {th0} -> {th1}");
+    assert!((0.05..0.13).contains(&(x1 - x0)), "slides {:.3} m up the slope (Box2D 0.083)", x1 - x0);
+}
