@@ -46,3 +46,38 @@ def summary(eps):
     c = {k: sum(e["outcome"] == k for e in eps) for k in ("landed", "crash", "out", "timeout")}
     return dict(mean=float(r.mean()), sd=float(r.std()), median=float(np.median(r)),
                 mean_len=float(np.mean([e["len"] for e in eps])), **c)
+
+
+def slope_scene(degrees, height):
+    """Gymnasium's LunarLanderContinuous-v3 with its terrain replaced by a uniform slope through
+    (0, 1) and the lander level `height` m above the slope at x = 10, its legs brought onto their
+    limits by 2 s of the leg motors without gravity (as they are when a falling lander touches
+    down), then gravity restored. The scenes of tasks/tests/lunar.rs and lunar_model.rs."""
+    from Box2D.b2 import edgeShape
+    env = gym.make("LunarLanderContinuous-v3").unwrapped
+    env.reset(seed=0)
+    w = env.world
+    w.DestroyBody(env.moon)
+    slope = np.tan(np.radians(degrees))
+    xs = np.arange(0, 21, 2.0)
+    ys = 1.0 + xs * slope
+    env.moon = w.CreateStaticBody(shapes=edgeShape(vertices=[(0, 0), (20, 0)]))
+    for i in range(len(xs) - 1):
+        env.moon.CreateEdgeFixture(vertices=[(xs[i], ys[i]), (xs[i + 1], ys[i + 1])], density=0, friction=0.1)
+    dy = 1.0 + 10 * slope + height - env.lander.position[1]
+    for b in [env.lander] + env.legs:
+        b.position = (b.position[0] - env.lander.position[0] + 10.0, b.position[1] + dy)
+        b.linearVelocity = (0, 0)
+        b.angularVelocity = 0
+    w.gravity = (0, 0)
+    for _ in range(100):
+        w.Step(1.0 / 50, 180, 60)
+    for b in [env.lander] + env.legs:
+        b.linearVelocity = (0, 0)
+        b.angularVelocity = 0
+    w.gravity = (0, -10)
+    for b in [env.lander] + env.legs:
+        b.awake = True
+    env.game_over = False
+    env.prev_shaping = None
+    return env
