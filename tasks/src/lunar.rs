@@ -88,7 +88,7 @@ pub fn throttle(action: &[f32]) -> Throttle {
 
 /// Box2D's shaping potential of an observation.
 pub fn shaping(s: &[f32]) -> f64 {
-    let s: Vec<f64> = s.iter().map(|v| *v as f64).collect();
+    let s: [f64; OBS_DIM] = std::array::from_fn(|i| s[i] as f64);
     -100.0 * (s[0] * s[0] + s[1] * s[1]).sqrt() - 100.0 * (s[2] * s[2] + s[3] * s[3]).sqrt() - 100.0 * s[4].abs()
         + 10.0 * s[6]
         + 10.0 * s[7]

@@ -26,7 +26,7 @@
 
 use crate::mujoco_env::{Physics, object_id, shared_model};
 use crate::robot::{ActuationConfig, DomainRandomization, Robot, onto_defaults};
-use crate::rotation::{Quat, V3, mat_vec, quat_conj, quat_mul, quat_to_mat};
+use crate::rotation::{Quat, V3, mat_vec, norm2, quat_conj, quat_mul, quat_to_mat, sub};
 use crate::{BoxSpace, StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
 use mujoco_rs::prelude::*;
 use rand::Rng;
@@ -387,6 +387,8 @@ pub struct ShadowHand {
     goal_pos: V3,
     ep: Episode,
     terms: [f64; 5],
+    /// The observation before its clip, kept to reuse its buffer.
+    obs_values: Vec<f64>,
 }
 
 impl ShadowHand {
@@ -438,7 +440,18 @@ impl ShadowHand {
         let c = cfg.clip_observations as f32;
         spec.observation = BoxSpace::symmetric(cfg.obs_type.dim(), c);
         let goal_pos = [CUBE_SPAWN[0], CUBE_SPAWN[1], CUBE_SPAWN[2] - GOAL_DROP];
-        Ok(Self { cfg, robot, ids, spec, mid, half, goal_pos, ep: Episode::new(), terms: [0.0; 5] })
+        Ok(Self {
+            cfg,
+            robot,
+            ids,
+            spec,
+            mid,
+            half,
+            goal_pos,
+            ep: Episode::new(),
+            terms: [0.0; 5],
+            obs_values: Vec::new(),
+        })
     }
 
     pub fn from_params(p: &TaskParams) -> Result<Self, TaskError> {
@@ -510,8 +523,7 @@ impl ShadowHand {
     }
 
     fn goal_distance(&self) -> f64 {
-        let p = self.cube_position();
-        (0..3).map(|k| (p[k] - self.goal_pos[k]).powi(2)).sum::<f64>().sqrt()
+        norm2(sub(self.cube_position(), self.goal_pos)).sqrt()
     }
 
     fn write_block(&mut self, block: Block, out: &mut Vec<f64>) {
@@ -568,14 +580,17 @@ impl ShadowHand {
     }
 
     fn observe(&mut self, obs: &mut [f32]) {
-        let mut values = Vec::with_capacity(self.spec.obs_dim());
+        // Reused every step: the rollout's hot path allocates nothing.
+        let mut values = std::mem::take(&mut self.obs_values);
+        values.clear();
         for &block in self.cfg.obs_type.blocks() {
             self.write_block(block, &mut values);
         }
         let c = self.cfg.clip_observations;
-        for (o, x) in obs.iter_mut().zip(values) {
+        for (o, x) in obs.iter_mut().zip(&values) {
             *o = x.clamp(-c, c) as f32;
         }
+        self.obs_values = values;
     }
 
     /// Point the robot layer's `centre + s·a` at this step's target rule.
@@ -633,7 +648,7 @@ impl Task for ShadowHand {
     }
 
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> StepResult {
-        let action: Vec<f32> = action.iter().map(|a| a.clamp(-1.0, 1.0)).collect();
+        let action: [f32; ACT_DIM] = std::array::from_fn(|i| action[i].clamp(-1.0, 1.0));
         self.set_target_rule();
         self.robot.apply(&action);
         for (l, a) in self.ep.last_action.iter_mut().zip(&action) {
