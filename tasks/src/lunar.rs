@@ -4,12 +4,18 @@
 //! The observation, the shaping reward, the engine mapping (including the dispersion and
 //! Gymnasium's side-engine point), the ±100 endings and the time limit are Box2D's formulas,
 //! line for line. The physics differs where MuJoCo is not Box2D; these are the deltas:
-//! 1. Contacts are soft (MuJoCo's `solref` 0.02 s) where Box2D's are rigid with a 1 cm skin:
-//!    about 1 cm of penetration, a contact flag that can flicker at touchdown, slower settling.
+//! 1. Contacts are soft (MuJoCo's `solref` 0.02 s) where Box2D's are rigid: a contact flag that
+//!    can flicker at touchdown, slower settling. Box2D's shapes carry a 1 cm skin each, and a
+//!    resting leg stays 1.76 cm above the terrain; the terrain's contact margin holds ours there.
 //! 2. The leg motor is a velocity servo (kv 1000, ±40 N·m) and the joint limits are soft
 //!    constraints, where Box2D has a velocity constraint and hard limits.
 //! 3. The legs are generalised coordinates: the joints never separate and Box2D's initial leg
-//!    snap (from ±0.05 rad onto the limit) is absent; the legs start at their limits.
+//!    snap onto the limit is absent; the legs start at their limits. Box2D's limits count from
+//!    the joints' reference angles (the legs are made turned i·0.05 rad), so the model's ranges
+//!    are the legs' own angles, [0.35, 0.85] and [−0.85, −0.35]: the lander stands at Box2D's
+//!    height (tests/lunar.rs). Box2D lets a limit give by up to its 2° angular slop, so its
+//!    resting legs sit up to 0.014 rad off their limits, by history, and its lander can rest
+//!    tilted by ~0.006 rad where ours rests level.
 //! 4. Each engine's impulse (Box2D's `ApplyLinearImpulse` on the hull) is delivered as a force
 //!    and torque on the hull over the control step that follows, so MuJoCo's contacts resist it
 //!    substep by substep, as Box2D's solver does within its step. Written straight into the
@@ -144,6 +150,8 @@ pub struct Lunar {
     hull_com: V2,
     /// Each leg's centroid in its own frame (right, left).
     leg_com: [V2; 2],
+    /// The leg angles at the limit the motors hold them on (right, left), from the model.
+    leg_rest: [f64; 2],
     hfield_adr: usize,
     /// Sensor addresses: hull, right leg and left leg contact with the terrain.
     contact: [usize; 3],
@@ -170,6 +178,13 @@ impl Lunar {
         let hull = sim.body_id("hull");
         let legs = [sim.body_id("leg_right"), sim.body_id("leg_left")];
         let planar = |b: usize| [m.body_ipos()[b][0], m.body_ipos()[b][2]];
+        let range = |joint: &str| m.name_to_id(MjtObjBase::mjOBJ_JOINT, joint).map(|j| m.jnt_range()[j]);
+        let (Some(right), Some(left)) = (range("leg_right"), range("leg_left")) else {
+            return Err(TaskError::Model {
+                task: "lunar",
+                reason: "the model has no joints 'leg_right', 'leg_left'".into(),
+            });
+        };
         let contact = [
             sensor_adr(m, "lunar", "hull_contact")?,
             sensor_adr(m, "lunar", "leg_right_contact")?,
@@ -183,6 +198,7 @@ impl Lunar {
             hull_com: planar(hull),
             hull_body: hull,
             leg_com: legs.map(planar),
+            leg_rest: [right[0], left[1]],
             hfield_adr: m.hfield_adr()[terrain_id] as usize,
             contact,
             terrain: [0.0; CHUNKS],
@@ -227,7 +243,7 @@ impl Lunar {
     /// and start the episode's bookkeeping afresh (tests and inspection).
     pub fn place(&mut self, x: f64, z: f64) {
         let qvel = vec![0.0; self.sim.init_qvel.len()];
-        self.sim.set_state(&[x, z, 0.0, 0.4, -0.4], &qvel);
+        self.sim.set_state(&[x, z, 0.0, self.leg_rest[0], self.leg_rest[1]], &qvel);
         self.prev_shaping = None;
         self.game_over = false;
         self.still_steps = 0;
@@ -349,7 +365,11 @@ impl Lunar {
         let t = throttle(action);
         self.fire_engines(&t);
         self.advance();
-        // An impulse wakes the body (Box2D resets its sleep time).
+        // Every engine pulse restarts the 0.5 s. Box2D restarts it only when a body's solved
+        // velocity passes the tolerances, but on Box2D every pulse of a resting lander does
+        // (results/lunar/scripts/pulse_rest.py: side pulses of a1 0.55 to 1 on flat ground all
+        // move the sleep from step 39 to 55), where our force-delivered pulse of 0.55 leaves it
+        // at 0.8 cm/s, under the 1 cm/s tolerance.
         let fired = t.main > 0.0 || t.side > 0.0;
         self.still_steps = if !fired && self.is_still() { self.still_steps + 1 } else { 0 };
         self.observe(obs);
@@ -381,7 +401,7 @@ impl Task for Lunar {
         self.terrain = terrain(&mut self.sim.rng);
         self.write_terrain();
         let qvel = vec![0.0; self.sim.init_qvel.len()];
-        let qpos = [W / 2.0, H, 0.0, 0.4, -0.4];
+        let qpos = [W / 2.0, H, 0.0, self.leg_rest[0], self.leg_rest[1]];
         self.sim.set_state(&qpos, &qvel);
         let push = [
             self.sim.rng.random_range(-INITIAL_RANDOM..INITIAL_RANDOM) / FPS,

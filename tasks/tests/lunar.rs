@@ -171,6 +171,38 @@ fn a_lander_at_rest_sleeps_after_half_a_second() {
     }
 }
 
+/// A lander dropped level from 0.66 m onto flat ground at y = 1, engines off, against the same
+/// scene on Box2D (`results/lunar/scripts/legs_rest.py`, `pulse_rest.py`): it stands with its
+/// origin at 1.6328 and sleeps at step 39; one side-engine pulse at step 30 (a1 0.55 to 1) moves
+/// the sleep to step 55. Box2D's leg limits count from the joints' reference angles (∓0.05 rad);
+/// read as the legs' own angles the feet splay wider, and the lander stood at 1.571.
+#[test]
+fn a_lander_stands_and_sleeps_on_flat_ground_as_on_box2d() {
+    let asleep_at = |pulse: Option<(usize, f32)>| {
+        let mut env = Lunar::new().unwrap();
+        env.reset_obs(Some(0));
+        env.set_terrain([1.0; 11]);
+        env.place(10.0, 1.66);
+        for k in 0..200 {
+            let a1 = pulse.filter(|(at, _)| *at == k).map_or(0.0, |(_, a1)| a1);
+            let (_, r, terminated, _) = env.step_obs(&[-1.0, a1]);
+            if terminated {
+                assert_eq!(r, 100.0, "it lands");
+                let z = env.physics().unwrap().qpos()[1];
+                return (k, z);
+            }
+        }
+        panic!("never slept");
+    };
+    let (k, z) = asleep_at(None);
+    assert!((z - 1.6328).abs() < 0.003, "stands with its origin at {z:.4} (Box2D 1.6328)");
+    assert!((37..=41).contains(&k), "asleep at step {k} (Box2D 39)");
+    for a1 in [0.55, 1.0] {
+        let (k, _) = asleep_at(Some((30, a1)));
+        assert!((53..=57).contains(&k), "a pulse of a1 = {a1} at step 30: asleep at step {k} (Box2D 55)");
+    }
+}
+
 /// A lander at rest on a 6° slope while a side engine fires, against the same scene on Box2D
 /// (`results/lunar/scripts/slope_rest.py 6 0.66 1`: placed level 0.66 m above the slope at x = 10
 /// with its legs on their limits, 100 steps engines off, then 150 steps of a1 = +1). Box2D: both

@@ -6,6 +6,9 @@ use std::sync::Arc;
 
 use mujoco_rs::prelude::*;
 
+/// The limits the leg motors hold the legs on (right, left).
+const REST: [f64; 2] = [0.35, -0.35];
+
 fn model() -> Arc<MjModel> {
     let xml = tasks::mujoco_env::model_xml("lunar").expect("lunar is registered in MODELS");
     Arc::new(MjModel::from_xml_string(xml).expect("lunar.xml compiles"))
@@ -45,7 +48,8 @@ fn in_plane_inertia(m: &MjModel, body: usize) -> f64 {
 #[test]
 fn legs_limits_motors_and_contact_filtering() {
     let m = model();
-    for (leg, range) in [("leg_right", [0.4, 0.9]), ("leg_left", [-0.9, -0.4])] {
+    // Box2D's [0.4, 0.9] and [−0.9, −0.4] count from the joints' reference angles, ∓0.05.
+    for (leg, range) in [("leg_right", [0.35, 0.85]), ("leg_left", [-0.85, -0.35])] {
         let j = id(&m, MjtObjBase::mjOBJ_JOINT, leg);
         assert_eq!(m.jnt_range()[j], range, "{leg} range");
         let a = id(&m, MjtObjBase::mjOBJ_ACTUATOR, leg);
@@ -79,7 +83,7 @@ fn the_leg_motors_hold_the_legs_at_their_limits_on_the_ground() {
         d.step();
     }
     let q = d.qpos();
-    assert!((q[3] - 0.4).abs() < 0.05 && (q[4] + 0.4).abs() < 0.05, "legs at {:?}", &q[3..5]);
+    assert!((q[3] - REST[0]).abs() < 0.05 && (q[4] - REST[1]).abs() < 0.05, "legs at {:?}", &q[3..5]);
     // Standing on both legs, the hull clear: the contact sensors (hull, right, left) say so.
     let s = d.sensordata();
     assert!(s[0] == 0.0 && s[1] > 0.0 && s[2] > 0.0, "contacts hull/right/left {s:?}");
@@ -107,13 +111,13 @@ fn a_hard_landing_on_a_slope_folds_the_legs_as_box2d_s() {
     }
     let mut d = MjData::new(Arc::new(sloped));
     let ground = 1.0 + 10.0 * slope;
-    d.qpos_mut().copy_from_slice(&[10.0, ground + 1.2, 0.0, 0.4, -0.4]);
+    d.qpos_mut().copy_from_slice(&[10.0, ground + 1.2, 0.0, REST[0], REST[1]]);
     d.ctrl_mut().copy_from_slice(&[-0.3, 0.3]);
     let (mut fold, mut hull_touched) = ([0.0f64; 2], false);
     for _ in 0..1500 {
         d.step();
         let q = d.qpos();
-        fold = [fold[0].max(q[3] - 0.4), fold[1].max(-0.4 - q[4])];
+        fold = [fold[0].max(q[3] - REST[0]), fold[1].max(REST[1] - q[4])];
         hull_touched |= d.sensordata()[0] > 0.0;
     }
     let q = d.qpos();
