@@ -239,11 +239,12 @@ impl Lunar {
         self.sim.data.forward();
     }
 
-    /// Put the lander level at rest with its origin at `(x, z)` and its legs on their limits,
-    /// and start the episode's bookkeeping afresh (tests and inspection).
-    pub fn place(&mut self, x: f64, z: f64) {
+    /// Put the lander at rest with its origin at `(x, z)`, turned `angle` rad (Box2D's sign,
+    /// counter-clockwise), its legs on their limits, and start the episode's bookkeeping afresh
+    /// (tests and inspection).
+    pub fn place(&mut self, x: f64, z: f64, angle: f64) {
         let qvel = vec![0.0; self.sim.init_qvel.len()];
-        self.sim.set_state(&[x, z, 0.0, self.leg_rest[0], self.leg_rest[1]], &qvel);
+        self.sim.set_state(&[x, z, angle, self.leg_rest[0], self.leg_rest[1]], &qvel);
         self.prev_shaping = None;
         self.game_over = false;
         self.still_steps = 0;
@@ -365,13 +366,11 @@ impl Lunar {
         let t = throttle(action);
         self.fire_engines(&t);
         self.advance();
-        // Every engine pulse restarts the 0.5 s. Box2D restarts it only when a body's solved
-        // velocity passes the tolerances, but on Box2D every pulse of a resting lander does
-        // (results/lunar/scripts/pulse_rest.py: side pulses of a1 0.55 to 1 on flat ground all
-        // move the sleep from step 39 to 55), where our force-delivered pulse of 0.55 leaves it
-        // at 0.8 cm/s, under the 1 cm/s tolerance.
-        let fired = t.main > 0.0 || t.side > 0.0;
-        self.still_steps = if !fired && self.is_still() { self.still_steps + 1 } else { 0 };
+        // Box2D's rule: the 0.5 s restarts when a body's solved velocity passes the tolerances.
+        // An engine's impulse wakes only a sleeping body (`ApplyLinearImpulse`), so a lander
+        // held still by its contacts sleeps with an engine firing: pinned on an 11.5° slope by a
+        // full side engine it sleeps after 44 steps on Box2D (scripts/slope_policy.py).
+        self.still_steps = if self.is_still() { self.still_steps + 1 } else { 0 };
         self.observe(obs);
         let now = shaping(obs);
         let delta = self.prev_shaping.map_or(0.0, |prev| now - prev);

@@ -173,23 +173,22 @@ fn a_lander_at_rest_sleeps_after_half_a_second() {
 
 /// A lander dropped level from 0.66 m onto flat ground at y = 1, engines off, against the same
 /// scene on Box2D (`results/lunar/scripts/legs_rest.py`, `pulse_rest.py`): it stands with its
-/// origin at 1.6328 and sleeps at step 39; one side-engine pulse at step 30 (a1 0.55 to 1) moves
-/// the sleep to step 55. Box2D's leg limits count from the joints' reference angles (∓0.05 rad);
-/// read as the legs' own angles the feet splay wider, and the lander stood at 1.571.
+/// origin at 1.6328 and sleeps at step 39; one full side-engine pulse at step 30 moves the sleep
+/// to step 55. Box2D's leg limits count from the joints' reference angles (∓0.05 rad); read as
+/// the legs' own angles the feet splay wider, and the lander stood at 1.571.
 #[test]
 fn a_lander_stands_and_sleeps_on_flat_ground_as_on_box2d() {
-    let asleep_at = |pulse: Option<(usize, f32)>| {
+    let asleep_at = |pulse_at: Option<usize>| {
         let mut env = Lunar::new().unwrap();
         env.reset_obs(Some(0));
         env.set_terrain([1.0; 11]);
-        env.place(10.0, 1.66);
+        env.place(10.0, 1.66, 0.0);
         for k in 0..200 {
-            let a1 = pulse.filter(|(at, _)| *at == k).map_or(0.0, |(_, a1)| a1);
+            let a1 = if pulse_at == Some(k) { 1.0 } else { 0.0 };
             let (_, r, terminated, _) = env.step_obs(&[-1.0, a1]);
             if terminated {
                 assert_eq!(r, 100.0, "it lands");
-                let z = env.physics().unwrap().qpos()[1];
-                return (k, z);
+                return (k, env.physics().unwrap().qpos()[1]);
             }
         }
         panic!("never slept");
@@ -197,10 +196,38 @@ fn a_lander_stands_and_sleeps_on_flat_ground_as_on_box2d() {
     let (k, z) = asleep_at(None);
     assert!((z - 1.6328).abs() < 0.003, "stands with its origin at {z:.4} (Box2D 1.6328)");
     assert!((37..=41).contains(&k), "asleep at step {k} (Box2D 39)");
-    for a1 in [0.55, 1.0] {
-        let (k, _) = asleep_at(Some((30, a1)));
-        assert!((53..=57).contains(&k), "a pulse of a1 = {a1} at step 30: asleep at step {k} (Box2D 55)");
-    }
+    let (k, _) = asleep_at(Some(30));
+    assert!((53..=57).contains(&k), "a pulse at step 30: asleep at step {k} (Box2D 55)");
+}
+
+/// Box2D restarts the sleep time only when a body moves: an engine's impulse wakes a sleeping
+/// body but does not keep an awake one from sleeping. A full side engine from the start
+/// (`results/lunar/scripts/slope_policy.py DEG 0.7 side`, the lander set down turned to the
+/// slope): on flat ground it slides the lander off the world (−100 at step 221 on Box2D); on an
+/// 11.5° slope, steeper than the legs' friction holds (8°), it pins the lander against the
+/// slope, and Box2D puts it to sleep at step 60. Most time-outs of trained landers were this
+/// scene while any engine firing kept the lander awake (results/lunar/NOTES.md).
+#[test]
+fn a_lander_pinned_by_an_engine_sleeps_as_on_box2d() {
+    let end = |degrees: f64| {
+        let mut env = Lunar::new().unwrap();
+        env.reset_obs(Some(0));
+        let slope = degrees.to_radians().tan();
+        env.set_terrain(std::array::from_fn(|c| 1.0 + 2.0 * c as f64 * slope));
+        env.place(10.0, 1.0 + 10.0 * slope + 0.7, degrees.to_radians());
+        env.step_obs(&[-1.0, 0.0]);
+        for k in 0..1000 {
+            let (_, r, terminated, _) = env.step_obs(&[-1.0, 1.0]);
+            if terminated {
+                return (k, r);
+            }
+        }
+        panic!("{degrees}°: no ending in 1000 steps");
+    };
+    let (k, r) = end(11.5);
+    assert!(r == 100.0 && (45..=75).contains(&k), "pinned on 11.5°: {r} at step {k} (Box2D +100 at 60)");
+    let (k, r) = end(0.0);
+    assert!(r == -100.0 && (200..=240).contains(&k), "flat: {r} at step {k} (Box2D −100 at 221, slid off)");
 }
 
 /// A lander at rest on a 6° slope while a side engine fires, against the same scene on Box2D
@@ -217,7 +244,7 @@ fn a_side_engine_firing_on_a_slope_slides_the_lander_as_box2d_s() {
     env.reset_obs(Some(0));
     let slope = 6f64.to_radians().tan();
     env.set_terrain(std::array::from_fn(|c| 1.0 + 2.0 * c as f64 * slope));
-    env.place(10.0, 1.0 + 10.0 * slope + 0.66);
+    env.place(10.0, 1.0 + 10.0 * slope + 0.66, 0.0);
     for _ in 0..100 {
         let (_, _, terminated, _) = env.step_obs(&[-1.0, 0.0]);
         assert!(!terminated, "the lander settles on the slope");

@@ -48,11 +48,27 @@ def summary(eps):
                 mean_len=float(np.mean([e["len"] for e in eps])), **c)
 
 
-def slope_scene(degrees, height):
+def actor(path):
+    """Our trained policy's deterministic action, in numpy: the plain tanh MLP 8-64-64-2 of
+    model.safetensors (transfer.py checks this port against the Rust policy to 1.4e-6)."""
+    from safetensors.numpy import load_file
+    w = load_file(path)
+    W = [w[f"actor.{k}.weight"].astype(np.float32) for k in ("0", "1", "out")]
+    b = [w[f"actor.{k}.bias"].astype(np.float32) for k in ("0", "1", "out")]
+
+    def act(obs):
+        x = np.asarray(obs, dtype=np.float32)
+        x = np.tanh(x @ W[0].T + b[0])
+        x = np.tanh(x @ W[1].T + b[1])
+        return np.clip(x @ W[2].T + b[2], -1.0, 1.0)
+    return act
+
+
+def slope_scene(degrees, height, tilt=0.0):
     """Gymnasium's LunarLanderContinuous-v3 with its terrain replaced by a uniform slope through
-    (0, 1) and the lander level `height` m above the slope at x = 10, its legs brought onto their
-    limits by 2 s of the leg motors without gravity (as they are when a falling lander touches
-    down), then gravity restored. The scenes of tasks/tests/lunar.rs and lunar_model.rs."""
+    (0, 1) and the lander `height` m above the slope at x = 10, turned `tilt` rad, its legs
+    brought onto their limits by 2 s of the leg motors without gravity (as they are when a
+    falling lander touches down), then gravity restored. The scenes of tasks/tests/lunar.rs and lunar_model.rs."""
     from Box2D.b2 import edgeShape
     env = gym.make("LunarLanderContinuous-v3").unwrapped
     env.reset(seed=0)
@@ -64,7 +80,9 @@ def slope_scene(degrees, height):
     env.moon = w.CreateStaticBody(shapes=edgeShape(vertices=[(0, 0), (20, 0)]))
     for i in range(len(xs) - 1):
         env.moon.CreateEdgeFixture(vertices=[(xs[i], ys[i]), (xs[i + 1], ys[i + 1])], density=0, friction=0.1)
-    dy = 1.0 + 10 * slope + height - env.lander.position[1]
+    # A turned lander settles its legs 3 m higher, clear of the slope, and is then lowered.
+    lift = 3.0 if tilt else 0.0
+    dy = 1.0 + 10 * slope + height + lift - env.lander.position[1]
     for b in [env.lander] + env.legs:
         b.position = (b.position[0] - env.lander.position[0] + 10.0, b.position[1] + dy)
         b.linearVelocity = (0, 0)
@@ -72,7 +90,12 @@ def slope_scene(degrees, height):
     w.gravity = (0, 0)
     for _ in range(100):
         w.Step(1.0 / 50, 180, 60)
+    pivot = np.array(env.lander.position)
+    c, s_ = np.cos(tilt), np.sin(tilt)
     for b in [env.lander] + env.legs:
+        # Turn the whole lander rigidly about the hull origin (`tilt` rad, counter-clockwise).
+        d = np.array(b.position) - pivot
+        b.transform = (tuple(pivot - [0, lift] + [c * d[0] - s_ * d[1], s_ * d[0] + c * d[1]]), b.angle + tilt)
         b.linearVelocity = (0, 0)
         b.angularVelocity = 0
     w.gravity = (0, -10)
