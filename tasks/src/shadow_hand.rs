@@ -177,10 +177,53 @@ impl Default for HandActuation {
     }
 }
 
+/// Which orientations the cube spawns in and the goals are drawn from (Gymnasium-Robotics'
+/// `target_rotation` of `HandManipulateBlock`).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum GoalRotation {
+    /// IsaacGymEnvs: cube and goals `quat(x, π·u0) · quat(y, π·u1)` ([`random_rotation`]).
+    #[default]
+    Xyz,
+    /// `HandManipulateBlockRotateZ`: the cube spawns flat on the palm at a random yaw and each
+    /// goal is a random yaw, so the cube is only spun about the vertical: the easier task for
+    /// budgets far below the paper's (tasks.md §9, "reduced command ranges").
+    Z,
+}
+
+impl GoalRotation {
+    /// The cube's orientation at reset.
+    pub fn spawn(self, rng: &mut impl Rng) -> Quat {
+        match self {
+            Self::Xyz => random_rotation(rng),
+            Self::Z => yaw(std::f64::consts::PI * rng.random_range(-1.0..1.0)),
+        }
+    }
+
+    /// The goal after `from` (the spawn orientation, then each reached goal). `range` ∈ (0, 1]
+    /// bounds a Z goal's turn from `from` to `range·π`; at 1 every yaw is as likely.
+    pub fn next_goal(self, from: Quat, range: f64, rng: &mut impl Rng) -> Quat {
+        match self {
+            Self::Xyz => random_rotation(rng),
+            Self::Z => quat_mul(from, yaw(range * std::f64::consts::PI * rng.random_range(-1.0..1.0))),
+        }
+    }
+}
+
+/// A turn of `angle` about the world's vertical.
+fn yaw(angle: f64) -> Quat {
+    [(angle / 2.0).cos(), 0.0, 0.0, (angle / 2.0).sin()]
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ShadowHandConfig {
     pub obs_type: ObsType,
+    pub goal_rotation: GoalRotation,
+    /// With `goal_rotation = "z"`: each goal turns at most `goal_range·π` from the last (from the
+    /// spawn yaw for the first), a shorter reach for short budgets. 1 (the default) draws every
+    /// yaw alike; below 1 it needs `goal_rotation = "z"`.
+    pub goal_range: f64,
     /// IsaacGym `useRelativeControl`: targets move by `relative_speed · ctrl_dt · a` from the
     /// last ones, instead of `a` mapping onto the joint range.
     pub relative_control: bool,
@@ -213,6 +256,8 @@ impl Default for ShadowHandConfig {
     fn default() -> Self {
         Self {
             obs_type: ObsType::FullState,
+            goal_rotation: GoalRotation::Xyz,
+            goal_range: 1.0,
             relative_control: false,
             relative_speed: 20.0,
             actions_moving_average: 1.0,
@@ -401,6 +446,15 @@ impl ShadowHand {
             return Err(config(format!(
                 "task.actions_moving_average = {} must be in (0, 1] (1 = no smoothing)",
                 cfg.actions_moving_average
+            )));
+        }
+        if !(cfg.goal_range > 0.0 && cfg.goal_range <= 1.0) {
+            return Err(config(format!("task.goal_range = {} must be in (0, 1]", cfg.goal_range)));
+        }
+        if cfg.goal_range < 1.0 && cfg.goal_rotation != GoalRotation::Z {
+            return Err(config(format!(
+                "task.goal_range = {} needs task.goal_rotation = \"z\" (IsaacGym's xyz goals are drawn afresh)",
+                cfg.goal_range
             )));
         }
         for (name, v) in [
@@ -632,9 +686,10 @@ impl Task for ShadowHand {
         for k in 0..3 {
             qpos[qa + k] = CUBE_SPAWN[k] + self.cfg.reset_position_noise * rng.random_range(-1.0..1.0);
         }
-        qpos[qa + 3..qa + 7].copy_from_slice(&random_rotation(rng));
+        let spawn = self.cfg.goal_rotation.spawn(rng);
+        qpos[qa + 3..qa + 7].copy_from_slice(&spawn);
         self.ep = Episode::new();
-        self.ep.goal = random_rotation(rng);
+        self.ep.goal = self.cfg.goal_rotation.next_goal(spawn, self.cfg.goal_range, rng);
         self.robot.sim.set_state(&qpos, &qvel);
         self.robot.restart();
         // IsaacGym starts the targets at the reset pose.
@@ -670,7 +725,8 @@ impl Task for ShadowHand {
         self.ep.rot_error_sum += rot;
         if reached {
             self.ep.successes += 1;
-            self.ep.goal = random_rotation(&mut self.robot.sim.rng);
+            let last = self.ep.goal;
+            self.ep.goal = self.cfg.goal_rotation.next_goal(last, self.cfg.goal_range, &mut self.robot.sim.rng);
             self.place_marker();
         }
         self.ep.fell |= fell;

@@ -3,7 +3,9 @@
 //! resampling by seed, the observation layouts, the action mappings, and bad options by name.
 
 use tasks::rotation::{Quat, quat_mul};
-use tasks::shadow_hand::{ACT_DIM, GOAL_DROP, ObsType, ShadowHand, ShadowHandConfig, TERMS, rotation_distance};
+use tasks::shadow_hand::{
+    ACT_DIM, GOAL_DROP, GoalRotation, ObsType, ShadowHand, ShadowHandConfig, TERMS, rotation_distance,
+};
 use tasks::{Task, TaskParams};
 
 fn hand(cfg: ShadowHandConfig) -> ShadowHand {
@@ -117,6 +119,61 @@ fn goals_are_resampled_reproducibly_by_seed() {
 }
 
 #[test]
+fn z_goals_spin_a_flat_cube_about_the_vertical() {
+    let cfg = ShadowHandConfig { goal_rotation: GoalRotation::Z, ..Default::default() };
+    let mut env = hand(cfg);
+    let mut yaws = Vec::new();
+    for seed in 0..8 {
+        env.reset_obs(Some(seed));
+        let g = env.goal_orientation();
+        assert!(g[1] == 0.0 && g[2] == 0.0, "seed {seed}: goal {g:?} is not a yaw");
+        // q and −q are one rotation: take the half-angle with w ≥ 0, so the yaw is in [−π, π].
+        let sign = if g[0] < 0.0 { -1.0 } else { 1.0 };
+        yaws.push(2.0 * (sign * g[3]).atan2(sign * g[0]));
+        for _ in 0..60 {
+            env.step_obs(&[0.0; ACT_DIM]);
+        }
+        // After a second the cube still lies flat on the cupped palm, within 18° of upright.
+        let q = env.cube_orientation();
+        let up_z = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]);
+        assert!(up_z > 0.95, "seed {seed}: the cube tipped over (up·z = {up_z})");
+    }
+    // The yaws spread over (−π, π), not one value.
+    let spread = yaws.iter().cloned().fold(f64::MIN, f64::max) - yaws.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(spread > 3.0, "goal yaws {yaws:?}");
+    assert!(yaws.iter().all(|y| y.abs() <= std::f64::consts::PI));
+}
+
+#[test]
+fn a_goal_range_bounds_each_turn_from_the_last_goal() {
+    let range = 0.25;
+    let cfg = ShadowHandConfig { goal_rotation: GoalRotation::Z, goal_range: range, ..Default::default() };
+    let mut env = hand(cfg);
+    let limit = range * std::f64::consts::PI + 1e-9;
+    let mut turns = Vec::new();
+    for seed in 0..4 {
+        env.reset_obs(Some(seed));
+        // The first goal is within the range of the spawn yaw, before the cube has moved far.
+        let first = rotation_distance(env.cube_orientation(), env.goal_orientation());
+        assert!(first <= limit + 0.05, "seed {seed}: first goal {first} rad from the cube");
+        for _ in 0..5 {
+            let last = env.goal_orientation();
+            env.set_goal(env.cube_orientation());
+            env.step_obs(&[0.0; ACT_DIM]);
+            let next = env.goal_orientation();
+            let cube_then = env.cube_orientation();
+            // The new goal turns from the reached one (the cube's orientation then), within range.
+            let turn = rotation_distance(next, cube_then);
+            assert!(turn <= limit + 0.02, "seed {seed}: a goal {turn} rad from the last (limit {limit})");
+            assert_ne!(next, last);
+            turns.push(turn);
+        }
+    }
+    let mean = turns.iter().sum::<f64>() / turns.len() as f64;
+    assert!(mean > 0.2 * limit, "the turns use the range: mean {mean}, limit {limit}");
+}
+
+#[test]
 fn observation_layouts_are_isaacgym_s() {
     for (obs_type, dim) in
         [(ObsType::Openai, 42), (ObsType::FullNoVel, 77), (ObsType::Full, 157), (ObsType::FullState, 211)]
@@ -194,6 +251,9 @@ fn bad_options_are_named() {
         ("actions_moving_average = 0.0", "actions_moving_average"),
         ("fall_distance = -1.0", "fall_distance"),
         ("obs_type = 'pixels'", "obs_type"),
+        ("goal_rotation = 'y'", "goal_rotation"),
+        ("goal_range = 1.5", "goal_range"),
+        ("goal_range = 0.5", "goal_rotation"),
         ("[actuation]\nkp = 3.0", "kp"),
         ("[domain_randomization]\nfriction = [1.3, 0.7]", "friction"),
         ("sucess_tolerance = 0.2", "sucess_tolerance"),
