@@ -24,11 +24,14 @@
 //!    landers then tipped onto the hull or never slept, and 9 seeds scored 29 against 94
 //!    (results/lunar/NOTES.md). In free flight the two differ by half a step of Δv.
 //! 5. Box2D puts a still island to sleep; MuJoCo has no islands, so sleep is emulated
-//!    ([`SLEEP_STEPS`] still control steps of all three bodies, by Box2D's thresholds).
+//!    ([`SLEEP_STEPS`] still control steps of all three bodies, by Box2D's thresholds). As on
+//!    Box2D, an engine firing does not restart it, only motion does. Box2D's rigid contacts
+//!    leave a resting lander above the 1 cm/s tolerance after any side-engine pulse; ours keep
+//!    it at 0.8 cm/s after a pulse at the 0.55 throttle, so such a weak pulse goes unseen here.
 //! 6. Friction: MuJoCo takes the larger coefficient of a pair, Box2D the geometric mean, so the
 //!    legs carry √(0.1·0.2) (models/lunar.xml).
 //! 7. The random streams differ (terrain, push, dispersion): statistics match, trajectories do
-//!    not. Gymnasium's heuristic lander scores 283.3 ± 17.5 here against 284.5 ± 17.0 on Box2D
+//!    not. Gymnasium's heuristic lander scores 284.2 ± 17.5 here against 284.5 ± 17.0 on Box2D
 //!    over 50 episodes (tasks.md §1.4.2; `tests/lunar.rs` checks it).
 
 use crate::mujoco_env::{Physics, Sim, sensor_adr, shared_model};
