@@ -33,6 +33,11 @@ pub struct Sweep {
     /// Config overrides for every cell (`"ppo.n_steps=1024"`, ...).
     #[serde(default)]
     pub set: Vec<String>,
+    /// `[grid]`: axes over any config key, e.g. `"params.caps.lambda_t" = [0.01, 0.1, 1.0]`.
+    /// Each method gets the Cartesian product of the axes that concern it (see
+    /// [`Sweep::points`]), applied after `set`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub grid: BTreeMap<String, Vec<toml::Value>>,
 }
 
 fn default_eval_episodes() -> usize {
@@ -56,7 +61,9 @@ pub const ROBOTICS_QUICK_STEPS: usize = 250_000;
 /// Ant, Lunar), the eight methods, three seeds, the paper's budgets and 100 evaluation
 /// episodes per seed (the protocol of `results/gymnasium/`; a few hours on 2 cores). `robotics_quick`: the quadruped tasks, Vanilla and
 /// LipsNet+L2C2, one seed, [`ROBOTICS_QUICK_STEPS`] each (about an hour on 2 cores), each cell
-/// deployed too. `paper`: every registered task at the paper's budgets, 9 seeds.
+/// deployed too. `pareto_quick`: Pendulum, Vanilla and the four regularised methods at five
+/// weights each (`[grid]`, [`pareto_quick_grid`]), two seeds, 150k steps: the Pareto fronts of
+/// `report`. `paper`: every registered task at the paper's budgets, 9 seeds.
 pub fn preset(name: &str) -> Result<Sweep> {
     let methods = PAPER_METHODS.iter().map(|m| m.to_string()).collect();
     match name {
@@ -67,6 +74,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             budgets: BTreeMap::new(),
             eval_episodes: 20,
             set: Vec::new(),
+            grid: BTreeMap::new(),
         }),
         "gymnasium" => Ok(Sweep {
             methods,
@@ -75,6 +83,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             budgets: BTreeMap::new(),
             eval_episodes: 100,
             set: Vec::new(),
+            grid: BTreeMap::new(),
         }),
         "robotics_quick" => Ok(Sweep {
             methods: vec!["vanilla".into(), "lipsnet_l2c2".into()],
@@ -83,6 +92,16 @@ pub fn preset(name: &str) -> Result<Sweep> {
             budgets: QUADRUPED_TASKS.iter().map(|t| (t.to_string(), ROBOTICS_QUICK_STEPS)).collect(),
             eval_episodes: 20,
             set: Vec::new(),
+            grid: BTreeMap::new(),
+        }),
+        "pareto_quick" => Ok(Sweep {
+            methods: ["vanilla", "caps", "l2c2", "lipsnet_caps", "lipsnet_l2c2"].map(String::from).to_vec(),
+            tasks: vec!["pendulum".into()],
+            seeds: vec![0, 1],
+            budgets: BTreeMap::new(),
+            eval_episodes: 20,
+            set: Vec::new(),
+            grid: pareto_quick_grid(),
         }),
         "paper" => Ok(Sweep {
             methods,
@@ -92,9 +111,22 @@ pub fn preset(name: &str) -> Result<Sweep> {
             // The paper evaluates 1000 episodes per seed for the Gymnasium tasks.
             eval_episodes: 1000,
             set: Vec::new(),
+            grid: BTreeMap::new(),
         }),
-        other => bail!("unknown sweep preset '{other}'; presets: quick, gymnasium, robotics_quick, paper"),
+        other => {
+            bail!("unknown sweep preset '{other}'; presets: quick, gymnasium, robotics_quick, pareto_quick, paper")
+        }
     }
+}
+
+/// `pareto_quick`'s axes: five weights of each regulariser's main term, a decade either side of
+/// the paper's Gymnasium value (CAPS λ_T 0.1, L2C2 λ_upper 1; methods.md §2–3).
+fn pareto_quick_grid() -> BTreeMap<String, Vec<toml::Value>> {
+    let axis = |values: [f64; 5]| values.map(toml::Value::Float).to_vec();
+    BTreeMap::from([
+        ("params.caps.lambda_t".to_string(), axis([0.01, 0.03, 0.1, 0.3, 1.0])),
+        ("params.l2c2.lambda_upper".to_string(), axis([0.1, 0.3, 1.0, 3.0, 10.0])),
+    ])
 }
 
 /// The 1-based line of the first occurrence of `needle` in `text`, for error messages;
@@ -114,15 +146,46 @@ fn line_of(text: &str, needle: &str) -> Option<usize> {
 pub struct Cell {
     pub task: String,
     pub method: String,
+    /// The cell's grid point: `(key, value as TOML)` per axis that concerns its method, in key
+    /// order; empty without a grid.
+    pub point: Vec<(String, String)>,
     pub seed: u64,
 }
 
+/// Separates a method from its grid point in a cell's directory name: `caps@caps.lambda_t=0.1`.
+pub const POINT_SEPARATOR: char = '@';
+
 impl Cell {
     pub fn dir(&self, sweep_dir: &Path) -> PathBuf {
-        sweep_dir.join("cells").join(&self.task).join(&self.method).join(format!("s{}", self.seed))
+        sweep_dir.join("cells").join(&self.task).join(self.variant()).join(format!("s{}", self.seed))
     }
+
+    /// The method with its grid point, as the report's rows name it: `caps@caps.lambda_t=0.1`
+    /// (keys lose their `params.` prefix; several axes are joined by `,`).
+    pub fn variant(&self) -> String {
+        if self.point.is_empty() {
+            return self.method.clone();
+        }
+        let point: Vec<String> = self
+            .point
+            .iter()
+            .map(|(k, v)| format!("{}={}", k.strip_prefix("params.").unwrap_or(k), v.trim_matches('"')))
+            .collect();
+        let name = format!("{}{POINT_SEPARATOR}{}", self.method, point.join(","));
+        name.chars().map(|c| if c == '/' || c.is_whitespace() { '_' } else { c }).collect()
+    }
+
     pub fn label(&self) -> String {
-        format!("{} {} s{}", self.task, self.method, self.seed)
+        format!("{} {} s{}", self.task, self.variant(), self.seed)
+    }
+}
+
+/// Split a report row's method into the method and its grid point (`caps@caps.lambda_t=0.1` →
+/// `caps`, `[("caps.lambda_t", "0.1")]`).
+pub fn split_variant(variant: &str) -> (&str, Vec<(&str, &str)>) {
+    match variant.split_once(POINT_SEPARATOR) {
+        None => (variant, Vec::new()),
+        Some((method, point)) => (method, point.split(',').filter_map(|kv| kv.split_once('=')).collect()),
     }
 }
 
@@ -179,18 +242,71 @@ impl Sweep {
         for method in &self.methods {
             methods::method::parse(method).map_err(|e| anyhow::anyhow!("{}: {e}", at(&format!("\"{method}\""))))?;
         }
+        for (key, values) in &self.grid {
+            let here = at(&format!("\"{key}\""));
+            if values.is_empty() {
+                bail!("{here}: the grid axis '{key}' has no values");
+            }
+            let texts: BTreeSet<String> = values.iter().map(|v| v.to_string()).collect();
+            if texts.len() != values.len() {
+                bail!("{here}: the grid axis '{key}' repeats a value (duplicate cells)");
+            }
+            let Some(method) = self.methods.iter().find(|m| axis_concerns(key, m)) else {
+                bail!(
+                    "{here}: the grid axis '{key}' concerns none of the methods: a `params.<part>.` key applies \
+                     to the methods whose architecture or regulariser is <part> (e.g. params.caps. to caps, \
+                     lipsnet_caps)"
+                );
+            };
+            for v in values {
+                let probe = Cell {
+                    task: self.tasks[0].clone(),
+                    method: method.clone(),
+                    point: vec![(key.clone(), v.to_string())],
+                    seed: self.seeds[0],
+                };
+                self.cell_config(&probe).map_err(|e| anyhow::anyhow!("{here}: grid axis '{key}' = {v}: {e:#}"))?;
+            }
+        }
         for cell in self.cells() {
             self.cell_config(&cell).map_err(|e| anyhow::anyhow!("{}: {e:#}", at("key:set")))?;
         }
         Ok(())
     }
 
+    /// The grid points of `method`: the Cartesian product of the axes that concern it, in key
+    /// order with the last axis varying fastest; one empty point when none does.
+    pub fn points(&self, method: &str) -> Vec<Vec<(String, String)>> {
+        let mut points = vec![Vec::new()];
+        for (key, values) in self.grid.iter().filter(|(k, _)| axis_concerns(k, method)) {
+            points = points
+                .into_iter()
+                .flat_map(|p| {
+                    values.iter().map(move |v| {
+                        let mut q = p.clone();
+                        q.push((key.clone(), v.to_string()));
+                        q
+                    })
+                })
+                .collect();
+        }
+        points
+    }
+
+    /// Tasks × methods × grid points × seeds, in that nesting.
     pub fn cells(&self) -> Vec<Cell> {
         let mut cells = Vec::new();
         for task in &self.tasks {
             for method in &self.methods {
-                for seed in &self.seeds {
-                    cells.push(Cell { task: task.clone(), method: method.clone(), seed: *seed });
+                for point in self.points(method) {
+                    for seed in &self.seeds {
+                        cells.push(Cell {
+                            task: task.clone(),
+                            method: method.clone(),
+                            point: point.clone(),
+                            seed: *seed,
+                        });
+                    }
                 }
             }
         }
@@ -212,7 +328,19 @@ impl Sweep {
             format!("eval_episodes={}", self.eval_episodes),
         ];
         overrides.extend(self.set.iter().cloned());
+        overrides.extend(cell.point.iter().map(|(k, v)| format!("{k}={v}")));
         TrainConfig::resolve(None, &overrides)
+    }
+}
+
+/// Whether a grid axis applies to `method`: a `params.<part>.` key to the methods whose
+/// architecture or regulariser is `<part>` (a CAPS weight means nothing to L2C2), any other key
+/// to every method.
+pub fn axis_concerns(key: &str, method: &str) -> bool {
+    let Some(part) = key.strip_prefix("params.").and_then(|k| k.split('.').next()) else { return true };
+    match methods::method::parse(method) {
+        Ok((arch, reg)) => arch.name() == part || reg.name() == part,
+        Err(_) => false,
     }
 }
 
@@ -309,7 +437,7 @@ fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path, cores: usize) ->
     crate::run::write_atomic(&config_path, cfg.to_toml().as_bytes())?;
     let logs = dir.join("logs");
     std::fs::create_dir_all(&logs)?;
-    let log = logs.join(format!("{}__{}__s{}.log", cell.task, cell.method, cell.seed));
+    let log = logs.join(format!("{}__{}__s{}.log", cell.task, cell.variant(), cell.seed));
     let log_file = std::fs::File::create(&log)?;
     let started = Instant::now();
     let status = Command::new(exe)
@@ -500,6 +628,61 @@ mod tests {
     }
 
     #[test]
+    fn grid_axes_cross_the_methods_they_concern_in_key_order() {
+        let text = "methods = [\"vanilla\", \"caps\", \"lipsnet_l2c2\"]\ntasks = [\"pendulum\"]\nseeds = [0, 1]\n\
+                    [grid]\n\"params.l2c2.lambda_upper\" = [1.0, 10.0]\n\"params.caps.lambda_t\" = [0.01, 0.1]\n\
+                    \"ppo.learning_rate\" = [0.0003, 0.001]\n";
+        let sweep = Sweep::from_file(sweep_file(text).path()).unwrap();
+        let cells = sweep.cells();
+        // vanilla: the learning rate only (2); caps: lambda_t × learning rate (4); lipsnet_l2c2:
+        // lambda_upper × learning rate (4); each × 2 seeds.
+        assert_eq!(cells.len(), (2 + 4 + 4) * 2);
+        let names: Vec<String> = cells.iter().map(|c| format!("{}/s{}", c.variant(), c.seed)).collect();
+        assert_eq!(
+            names[..8],
+            [
+                "vanilla@ppo.learning_rate=0.0003/s0",
+                "vanilla@ppo.learning_rate=0.0003/s1",
+                "vanilla@ppo.learning_rate=0.001/s0",
+                "vanilla@ppo.learning_rate=0.001/s1",
+                // Axes in key order (caps.… before ppo.…), the last varying fastest.
+                "caps@caps.lambda_t=0.01,ppo.learning_rate=0.0003/s0",
+                "caps@caps.lambda_t=0.01,ppo.learning_rate=0.0003/s1",
+                "caps@caps.lambda_t=0.01,ppo.learning_rate=0.001/s0",
+                "caps@caps.lambda_t=0.01,ppo.learning_rate=0.001/s1",
+            ]
+        );
+        assert_eq!(names[16], "lipsnet_l2c2@l2c2.lambda_upper=10.0,ppo.learning_rate=0.0003/s0");
+        let dir = cells[4].dir(Path::new("sw"));
+        assert_eq!(dir, Path::new("sw/cells/pendulum/caps@caps.lambda_t=0.01,ppo.learning_rate=0.0003/s0"));
+        // The point reaches the cell's configuration.
+        let cfg = sweep.cell_config(&cells[6]).unwrap();
+        assert_eq!((cfg.params.caps.lambda_t, cfg.ppo.learning_rate), (0.01, 0.001));
+        let (method, point) = split_variant("caps@caps.lambda_t=0.01,ppo.learning_rate=0.001");
+        assert_eq!((method, point), ("caps", vec![("caps.lambda_t", "0.01"), ("ppo.learning_rate", "0.001")]));
+        assert_eq!(split_variant("vanilla"), ("vanilla", vec![]));
+        // No grid: the cells and their directories are as before.
+        let plain = Sweep { grid: BTreeMap::new(), ..sweep };
+        assert_eq!(plain.cells().len(), 6);
+        assert_eq!(plain.cells()[2].dir(Path::new("sw")), Path::new("sw/cells/pendulum/caps/s0"));
+    }
+
+    #[test]
+    fn bad_grid_axes_are_named() {
+        let head = "methods = [\"caps\"]\ntasks = [\"pendulum\"]\nseeds = [0]\n[grid]\n";
+        let e = err(&format!("{head}\"params.caps.lambda_tt\" = [0.1]\n"));
+        assert!(e.contains("params.caps.lambda_tt") && e.contains("line 5"), "{e}");
+        let e = err(&format!("{head}\"params.l2c2.lambda_upper\" = [0.1]\n"));
+        assert!(e.contains("params.l2c2.lambda_upper") && e.contains("concerns none of the methods"), "{e}");
+        let e = err(&format!("{head}\"params.caps.lambda_t\" = []\n"));
+        assert!(e.contains("no values"), "{e}");
+        let e = err(&format!("{head}\"params.caps.lambda_t\" = [0.1, 0.1]\n"));
+        assert!(e.contains("repeats a value"), "{e}");
+        let e = err(&format!("{head}\"ppo.n_epochs\" = [\"ten\"]\n"));
+        assert!(e.contains("ppo.n_epochs"), "{e}");
+    }
+
+    #[test]
     fn presets_cover_the_paper() {
         let q = preset("quick").unwrap();
         assert_eq!((q.methods.len(), q.tasks.clone(), q.seeds.len()), (8, vec!["pendulum".to_string()], 2));
@@ -519,6 +702,11 @@ mod tests {
         assert_eq!((g.methods.len(), g.seeds.len(), g.eval_episodes), (8, 3, 100));
         assert_eq!(p.methods, PAPER_METHODS.map(String::from).to_vec());
         assert!(preset("fast").is_err());
+        let pq = preset("pareto_quick").unwrap();
+        // Vanilla once, and each of the four regularised methods at its five weights, × 2 seeds.
+        assert_eq!(pq.cells().len(), (1 + 4 * 5) * 2);
+        assert!(pq.cells().iter().all(|c| c.point.len() <= 1), "each method crosses only its own weight");
+        pq.validate(&|_| "pareto_quick".into()).unwrap();
         let r = preset("robotics_quick").unwrap();
         assert_eq!(r.tasks, QUADRUPED_TASKS.map(String::from).to_vec());
         assert_eq!((r.methods.clone(), r.seeds.clone()), (vec!["vanilla".into(), "lipsnet_l2c2".into()], vec![0]));

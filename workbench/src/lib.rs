@@ -11,6 +11,7 @@ pub mod eval;
 pub mod inspect;
 pub mod obs_norm;
 pub mod paper;
+pub mod pareto;
 pub mod perf;
 pub mod plots;
 pub mod policy;

@@ -174,11 +174,13 @@ enum Command {
     Bench {
         /// A named sweep: quick (Pendulum, 8 methods, 2 seeds), gymnasium (Pendulum, Reacher, Ant and
         /// Lunar, 8 methods, 3 seeds, 100 evaluation episodes), robotics_quick (the quadruped tasks,
-        /// Vanilla and LipsNet+L2C2, 1 seed, ~1 h, each cell also deployed) or paper (every task,
-        /// paper budgets, 9 seeds; meant for --backend slurm).
+        /// Vanilla and LipsNet+L2C2, 1 seed, ~1 h, each cell also deployed), pareto_quick (Pendulum,
+        /// Vanilla and CAPS, L2C2, LipsNet+CAPS, LipsNet+L2C2 at 5 weights each, 2 seeds: the Pareto
+        /// fronts) or paper (every task, paper budgets, 9 seeds; meant for --backend slurm).
         #[arg(long, conflicts_with = "sweep", required_unless_present = "sweep")]
         preset: Option<String>,
-        /// A sweep file (TOML: methods, tasks, seeds, [budgets], eval_episodes, set).
+        /// A sweep file (TOML: methods, tasks, seeds, [budgets], eval_episodes, set, and [grid]:
+        /// axes over any config key, e.g. "params.caps.lambda_t" = [0.01, 0.1, 1.0]).
         #[arg(long)]
         sweep: Option<PathBuf>,
         /// Sweep directory; running again with the same sweep skips finished cells.

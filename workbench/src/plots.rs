@@ -6,6 +6,7 @@
 //! PNG text is rasterised with DejaVu Sans read at run time; without that file only the SVGs
 //! are written (their text is rendered by the viewer) and a warning is printed once.
 
+use crate::bench::split_variant;
 use crate::report::{CellResult, Report, Row, Stat};
 use crate::smoothness::Convention;
 use anyhow::{Context, Result, bail};
@@ -42,8 +43,9 @@ const PALETTE: [RGBColor; 12] = [
 /// Write every figure for every task into `dir/plots/` and return the files written.
 ///
 /// Per task: `curves_<task>`, `scatter_<task>`, `bars_sm_<task>`, `bars_return_<task>`,
-/// `spectrum_<task>` and, where the paper has the task, `paper_<task>` (ours beside the
-/// paper's), each as `.png` and `.svg` (SVG only when the font file is missing).
+/// `spectrum_<task>`, where the paper has the task `paper_<task>` (ours beside the paper's),
+/// and for a sweep with a grid `pareto_<task>` (the fronts), each as `.png` and `.svg` (SVG
+/// only when the font file is missing).
 /// A cell whose metrics or model cannot be read is left out of its figure with a warning.
 pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Vec<PathBuf>> {
     let out = dir.join("plots");
@@ -67,7 +69,9 @@ pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Ve
         let deployed = rows_with(&|r| r.deploy_sm.is_some() && r.ret.mean.is_finite());
         let curves = training_curves(task, cells);
         let spectra = representative_spectra(task, cells, report.sm_convention);
+        let fronts: Vec<&crate::pareto::Front> = report.fronts.iter().filter(|f| f.task == task).collect();
         let figures = [
+            (format!("pareto_{task}"), Figure::Pareto(&both, &fronts), !fronts.is_empty() && !both.is_empty()),
             (format!("curves_{task}"), Figure::Curves(&curves), !curves.is_empty()),
             (format!("scatter_{task}"), Figure::Scatter(&both), !both.is_empty()),
             (format!("bars_sm_{task}"), Figure::Bars(&sm, Metric::Sm), !sm.is_empty()),
@@ -141,6 +145,8 @@ enum Figure<'a> {
     Spectrum(&'a [Spectrum]),
     Paper(&'a [&'a Row]),
     Deploy(&'a [&'a Row]),
+    /// Every grid point of the task, and its fronts (per method, then `all`).
+    Pareto(&'a [&'a Row], &'a [&'a crate::pareto::Front]),
 }
 
 #[derive(Clone, Copy)]
@@ -177,6 +183,7 @@ impl Figure<'_> {
             Figure::Spectrum(spectra) => draw_spectrum(&root, task, spectra, theme)?,
             Figure::Paper(rows) => draw_against_paper(&root, task, rows, theme)?,
             Figure::Deploy(rows) => draw_deployment(&root, task, rows, theme)?,
+            Figure::Pareto(rows, fronts) => draw_pareto(&root, task, rows, fronts, theme)?,
         }
         root.present()?;
         Ok(())
@@ -452,6 +459,68 @@ where
         let point = Circle::new((0, 0), 5, theme.colour(&r.method).filled());
         let label = Text::new(r.method.clone(), offset, theme.font(13));
         chart.draw_series([EmptyElement::at((r.sm.mean, r.ret.mean)) + point + label])?;
+    }
+    Ok(())
+}
+
+/// Every grid point (mean ± 1 sd over seeds, coloured by method), each method's front as a thin
+/// line through its points, and the front over all methods as a thick black line; the points
+/// of that front are labelled with their settings.
+fn draw_pareto<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    task: &str,
+    rows: &[&Row],
+    fronts: &[&crate::pareto::Front],
+    theme: &Theme,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let title = format!("{task}: the smoothness–return trade-off (points: settings, mean ± 1 sd over seeds)");
+    let mut methods: Vec<&str> = rows.iter().map(|r| split_variant(&r.method).0).collect();
+    methods.dedup();
+    let mut legend = legend_of(methods.into_iter(), theme);
+    legend.push(("front over all methods".into(), BLACK));
+    let area = frame(root, &title, &legend, theme)?;
+    let spread = |s: &Stat| if s.sd.is_finite() { s.sd } else { 0.0 };
+    let (x_lo, x_hi) = bounds(rows.iter().flat_map(|r| [r.sm.mean - spread(&r.sm), r.sm.mean + spread(&r.sm)]));
+    let (y_lo, y_hi) = bounds(rows.iter().flat_map(|r| [r.ret.mean - spread(&r.ret), r.ret.mean + spread(&r.ret)]));
+    let (x, y) = (padded(x_lo, x_hi), padded(y_lo, y_hi));
+    let (fx, fy) = (tick_format(x.start, x.end), tick_format(y.start, y.end));
+    let mut chart = linear_chart(&area, x, y, 80)?;
+    styled(&mut chart.configure_mesh(), "Sm (lower = smoother)", "evaluation return", theme)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .draw()?;
+    for r in rows {
+        let colour = theme.colour(split_variant(&r.method).0);
+        error_bars(&mut chart, (r.sm.mean, r.ret.mean), (r.sm.sd, r.ret.sd), colour)?;
+    }
+    for f in fronts {
+        let line: Vec<(f64, f64)> = f.points.iter().map(|p| (p.sm_mean, p.return_mean)).collect();
+        let style = if f.method == "all" { BLACK.stroke_width(3) } else { theme.colour(&f.method).stroke_width(1) };
+        chart.draw_series([PathElement::new(line, style)])?;
+    }
+    for r in rows {
+        let point = Circle::new((r.sm.mean, r.ret.mean), 5, theme.colour(split_variant(&r.method).0).filled());
+        chart.draw_series([point])?;
+    }
+    if let Some(all) = fronts.iter().find(|f| f.method == "all") {
+        let labels: Vec<String> = all
+            .points
+            .iter()
+            .map(|p| {
+                let settings: Vec<String> =
+                    p.settings.iter().map(|(k, v)| format!("{}={v}", k.rsplit('.').next().unwrap_or(k))).collect();
+                if settings.is_empty() { p.method.clone() } else { format!("{} {}", p.method, settings.join(",")) }
+            })
+            .collect();
+        let pixels: Vec<_> = all.points.iter().map(|p| chart.backend_coord(&(p.sm_mean, p.return_mean))).collect();
+        let offsets = label_offsets(&pixels, &labels.iter().map(String::as_str).collect::<Vec<_>>());
+        for ((p, label), offset) in all.points.iter().zip(labels).zip(offsets) {
+            let text = Text::new(label, offset, theme.font(13));
+            chart.draw_series([EmptyElement::at((p.sm_mean, p.return_mean)) + text])?;
+        }
     }
     Ok(())
 }

@@ -8,6 +8,7 @@
 //! cell for the task and method, its mean ± sd stands beside ours, with the gap in the paper's
 //! sd and both Sm ratios to Vanilla.
 
+use crate::bench::split_variant;
 use crate::deploy::DeploySummary;
 use crate::eval::{EvalSummary, mean_std};
 use crate::paper::{self, PaperCell};
@@ -98,6 +99,8 @@ pub struct Report {
     pub sm_convention: Convention,
     pub rows: Vec<Row>,
     pub headlines: Vec<Headline>,
+    /// Per task with a grid: each method's Pareto front and the front over all methods.
+    pub fronts: Vec<crate::pareto::Front>,
     pub excluded_tasks: Vec<String>,
     /// Cells found without results (unfinished or failed).
     pub missing_cells: Vec<String>,
@@ -170,7 +173,10 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
     for c in cells {
         groups.entry((c.task.clone(), c.method.clone())).or_default().push(c);
     }
-    let order = |m: &str| crate::bench::PAPER_METHODS.iter().position(|p| *p == m).unwrap_or(usize::MAX);
+    let order = |m: &str| {
+        let base = split_variant(m).0;
+        crate::bench::PAPER_METHODS.iter().position(|p| *p == base).unwrap_or(usize::MAX)
+    };
     let mut rows: Vec<Row> = groups
         .into_iter()
         .map(|((task, method), cs)| {
@@ -206,7 +212,11 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
         }
     }
     rows.sort_by(|a, b| {
-        a.task.cmp(&b.task).then(order(&a.method).cmp(&order(&b.method))).then(a.method.cmp(&b.method))
+        a.task
+            .cmp(&b.task)
+            .then(order(&a.method).cmp(&order(&b.method)))
+            .then(split_variant(&a.method).0.cmp(split_variant(&b.method).0))
+            .then(by_point(&a.method, &b.method))
     });
 
     let included: Vec<&str> = {
@@ -240,7 +250,37 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
             })
         })
         .collect();
-    Report { sm_convention: convention, rows, headlines, excluded_tasks: exclude.to_vec(), missing_cells: missing }
+    let fronts = crate::pareto::fronts(&rows);
+    Report {
+        sm_convention: convention,
+        rows,
+        headlines,
+        fronts,
+        excluded_tasks: exclude.to_vec(),
+        missing_cells: missing,
+    }
+}
+
+/// A CSV field, quoted when it holds a comma or a quote (a grid point of several axes).
+fn csv_field(text: &str) -> String {
+    if text.contains([',', '"']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
+}
+
+/// Grid points of one method in numeric order of their values (`0.03` before `0.1` before
+/// `10`), text order where a value is not a number.
+fn by_point(a: &str, b: &str) -> std::cmp::Ordering {
+    let (pa, pb) = (split_variant(a).1, split_variant(b).1);
+    for ((ka, va), (kb, vb)) in pa.iter().zip(&pb) {
+        let by_value = match (va.parse::<f64>(), vb.parse::<f64>()) {
+            (Ok(x), Ok(y)) => x.total_cmp(&y),
+            _ => va.cmp(vb),
+        };
+        let o = ka.cmp(kb).then(by_value);
+        if o.is_ne() {
+            return o;
+        }
+    }
+    pa.len().cmp(&pb.len())
 }
 
 fn cell(s: &Stat, digits: usize, bold: bool) -> String {
@@ -288,6 +328,51 @@ impl Report {
                     pm(dsm, ds),
                     dsm.mean / nsm.mean
                 );
+            }
+        }
+        md
+    }
+
+    /// The Pareto fronts: per task, the all-method front's points with their settings, then each
+    /// method's return lost per 10 % of smoothness gained along its own front.
+    fn fronts_markdown(&self) -> String {
+        let mut md = String::new();
+        if self.fronts.is_empty() {
+            return md;
+        }
+        md += "\n## Pareto fronts (return ↑ against Sm ↓)\n\nA point is on a front when no other has both a higher return and a lower Sm. *Return lost per 10 % smoother*: along a method's front, from its highest-return point to its smoothest, the return given up per 10 % of Sm removed.\n";
+        let mut tasks: Vec<&str> = self.fronts.iter().map(|f| f.task.as_str()).collect();
+        tasks.dedup();
+        for task in tasks {
+            let of_task: Vec<&crate::pareto::Front> = self.fronts.iter().filter(|f| f.task == task).collect();
+            let (dr, ds) = (
+                digits_for(of_task.iter().flat_map(|f| f.points.iter().map(|p| p.return_mean))),
+                digits_for(of_task.iter().flat_map(|f| f.points.iter().map(|p| p.sm_mean))) + 1,
+            );
+            let _ = write!(
+                md,
+                "\n### {task}: the front over all methods\n\n| method | settings | return | Sm |\n|---|---|---|---|\n"
+            );
+            for f in of_task.iter().filter(|f| f.method == "all") {
+                for p in &f.points {
+                    let settings: Vec<String> = p.settings.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+                    let settings = if settings.is_empty() { "(defaults)".to_string() } else { settings.join(", ") };
+                    let _ = writeln!(
+                        md,
+                        "| {} | {settings} | {:.dr$} ± {:.dr$} | {:.ds$} ± {:.ds$} |",
+                        p.method, p.return_mean, p.return_sd, p.sm_mean, p.sm_sd
+                    );
+                }
+            }
+            let _ = write!(
+                md,
+                "\n### {task}: each method's front\n\n| method | points on its front | of its grid points | return lost per 10 % smoother |\n|---|---|---|---|\n"
+            );
+            for f in of_task.iter().filter(|f| f.method != "all") {
+                let grid =
+                    self.rows.iter().filter(|r| r.task == task && split_variant(&r.method).0 == f.method).count();
+                let lost = f.return_lost_per_10pct_smoother.map_or("–".to_string(), |v| format!("{v:.dr$}"));
+                let _ = writeln!(md, "| {} | {} | {grid} | {lost} |", f.method, f.points.len());
             }
         }
         md
@@ -350,6 +435,7 @@ impl Report {
             }
         }
         md += &self.deployment_markdown();
+        md += &self.fronts_markdown();
         let _ = write!(
             md,
             "\n## Against Vanilla\n\nTasks excluded: {}.\n\n| method | mean Sm improvement | worst-case return degradation |\n|---|---|---|\n",
@@ -368,17 +454,29 @@ impl Report {
         md
     }
 
+    /// One line per row. A sweep with a grid adds `base_method` and one column per axis (the
+    /// row's value, empty where the axis does not concern its method) after the fixed ones.
     pub fn csv(&self) -> String {
+        let mut axes: Vec<&str> = self.rows.iter().flat_map(|r| split_variant(&r.method).1).map(|(k, _)| k).collect();
+        axes.sort_unstable();
+        axes.dedup();
         let mut out = String::from(
-            "task,method,seeds,return_mean,return_sd,return_ci_low,return_ci_high,sm_mean,sm_sd,sm_ci_low,sm_ci_high,sm_convention,sm_ratio,paper_return_mean,paper_return_sd,paper_sm_mean,paper_sm_sd,paper_sm_ratio\n",
+            "task,method,seeds,return_mean,return_sd,return_ci_low,return_ci_high,sm_mean,sm_sd,sm_ci_low,sm_ci_high,sm_convention,sm_ratio,paper_return_mean,paper_return_sd,paper_sm_mean,paper_sm_sd,paper_sm_ratio",
         );
+        if !axes.is_empty() {
+            out += ",base_method";
+            for a in &axes {
+                out += &format!(",{a}");
+            }
+        }
+        out += "\n";
         let num = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
         for r in &self.rows {
-            let _ = writeln!(
+            let _ = write!(
                 out,
                 "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 r.task,
-                r.method,
+                csv_field(&r.method),
                 r.seeds.len(),
                 r.ret.mean,
                 r.ret.sd,
@@ -396,6 +494,14 @@ impl Report {
                 num(r.paper.map(|p| p.sm_sd)),
                 num(r.paper_sm_ratio),
             );
+            if !axes.is_empty() {
+                let (method, point) = split_variant(&r.method);
+                out += &format!(",{method}");
+                for a in &axes {
+                    out += &format!(",{}", point.iter().find(|(k, _)| k == a).map_or("", |(_, v)| v));
+                }
+            }
+            out += "\n";
         }
         out
     }
@@ -484,6 +590,49 @@ mod tests {
 
     fn result(task: &str, method: &str, seed: u64, ret: f64, sm: f64) -> CellResult {
         fake_cell(task, method, seed, ret, sm, PathBuf::new())
+    }
+
+    #[test]
+    fn grid_points_are_rows_in_numeric_order_with_their_axes_in_the_csv() {
+        let cells = vec![
+            result("pendulum", "caps@caps.lambda_t=10", 0, -400.0, 0.2),
+            result("pendulum", "caps@caps.lambda_t=0.1", 0, -160.0, 0.6),
+            result("pendulum", "caps@caps.lambda_t=0.03", 0, -150.0, 0.9),
+            result("pendulum", "vanilla", 0, -145.0, 1.1),
+            result("pendulum", "l2c2@l2c2.lambda_upper=1,ppo.learning_rate=0.001", 0, -170.0, 1.0),
+        ];
+        let r = build(&cells, vec![], &[], Convention::Paper);
+        let methods: Vec<&str> = r.rows.iter().map(|r| r.method.as_str()).collect();
+        assert_eq!(
+            methods,
+            [
+                "vanilla",
+                "caps@caps.lambda_t=0.03",
+                "caps@caps.lambda_t=0.1",
+                "caps@caps.lambda_t=10",
+                "l2c2@l2c2.lambda_upper=1,ppo.learning_rate=0.001"
+            ]
+        );
+        let csv = r.csv();
+        let mut lines = csv.lines();
+        let header = lines.next().unwrap();
+        assert!(header.ends_with(",base_method,caps.lambda_t,l2c2.lambda_upper,ppo.learning_rate"), "{header}");
+        let width = header.split(',').count();
+        let rows: Vec<&str> = lines.collect();
+        assert!(
+            rows[1].starts_with("pendulum,caps@caps.lambda_t=0.03,") && rows[1].ends_with(",caps,0.03,,"),
+            "{}",
+            rows[1]
+        );
+        // A point of two axes holds a comma, so its method field is quoted.
+        assert!(rows[4].starts_with("pendulum,\"l2c2@l2c2.lambda_upper=1,ppo.learning_rate=0.001\","), "{}", rows[4]);
+        assert!(rows[4].ends_with(",l2c2,,1,0.001"), "{}", rows[4]);
+        assert_eq!(rows[0].split(',').count(), width, "an unquoted row has every column");
+        let md = r.markdown();
+        assert!(md.contains("## Pareto fronts") && md.contains("| caps | caps.lambda_t = 0.03 |"), "{md}");
+        // Without a grid, neither the columns nor the section.
+        let plain = build(&cells[3..4], vec![], &[], Convention::Paper);
+        assert!(!plain.csv().contains("base_method") && !plain.markdown().contains("Pareto"));
     }
 
     #[test]
