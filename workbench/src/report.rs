@@ -227,7 +227,9 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
     };
     let find = |task: &str, method: &str| rows.iter().find(|r| r.task == task && r.method == method);
     let mut methods: Vec<String> = rows.iter().map(|r| r.method.clone()).filter(|m| m != "vanilla").collect();
-    methods.sort_by_key(|m| (order(m), m.clone()));
+    methods.sort_by(|a, b| {
+        order(a).cmp(&order(b)).then(split_variant(a).0.cmp(split_variant(b).0)).then(by_point(a, b))
+    });
     methods.dedup();
     let headlines = methods
         .into_iter()
@@ -630,6 +632,8 @@ mod tests {
         assert_eq!(rows[0].split(',').count(), width, "an unquoted row has every column");
         let md = r.markdown();
         assert!(md.contains("## Pareto fronts") && md.contains("| caps | caps.lambda_t = 0.03 |"), "{md}");
+        let headlines: Vec<&str> = r.headlines.iter().map(|h| h.method.as_str()).collect();
+        assert_eq!(headlines, methods[1..], "the headlines in the rows' order");
         // Without a grid, neither the columns nor the section.
         let plain = build(&cells[3..4], vec![], &[], Convention::Paper);
         assert!(!plain.csv().contains("base_method") && !plain.markdown().contains("Pareto"));
