@@ -372,7 +372,7 @@ impl Lunar {
         // Box2D's rule: the 0.5 s restarts when a body's solved velocity passes the tolerances.
         // An engine's impulse wakes only a sleeping body (`ApplyLinearImpulse`), so a lander
         // held still by its contacts sleeps with an engine firing: pinned on an 11.5° slope by a
-        // full side engine it sleeps after 44 steps on Box2D (scripts/slope_policy.py).
+        // full side engine it sleeps after 60 steps on Box2D (scripts/slope_policy.py … side).
         self.still_steps = if self.is_still() { self.still_steps + 1 } else { 0 };
         self.observe(obs);
         let now = shaping(obs);

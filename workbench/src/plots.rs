@@ -429,6 +429,28 @@ where
 
 // ---- return against Sm, bar charts ----
 
+/// Axes of return against Sm on `area`, spanning every row's mean ± 1 sd, with the mesh drawn.
+fn return_vs_sm_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    rows: &[&Row],
+    theme: &Theme,
+) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>>
+where
+    DB::ErrorType: 'static,
+{
+    let spread = |s: &Stat| if s.sd.is_finite() { s.sd } else { 0.0 };
+    let (x_lo, x_hi) = bounds(rows.iter().flat_map(|r| [r.sm.mean - spread(&r.sm), r.sm.mean + spread(&r.sm)]));
+    let (y_lo, y_hi) = bounds(rows.iter().flat_map(|r| [r.ret.mean - spread(&r.ret), r.ret.mean + spread(&r.ret)]));
+    let (x, y) = (padded(x_lo, x_hi), padded(y_lo, y_hi));
+    let (fx, fy) = (tick_format(x.start, x.end), tick_format(y.start, y.end));
+    let mut chart = linear_chart(area, x, y, 80)?;
+    styled(&mut chart.configure_mesh(), "Sm (lower = smoother)", "evaluation return", theme)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .draw()?;
+    Ok(chart)
+}
+
 fn draw_scatter<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     task: &str,
@@ -440,16 +462,7 @@ where
 {
     let title = format!("{task}: return vs Sm (mean over seeds, error bars = ±1 sd over seeds)");
     let area = frame(root, &title, &legend_of(rows.iter().map(|r| r.method.as_str()), theme), theme)?;
-    let spread = |s: &Stat| if s.sd.is_finite() { s.sd } else { 0.0 };
-    let (x_lo, x_hi) = bounds(rows.iter().flat_map(|r| [r.sm.mean - spread(&r.sm), r.sm.mean + spread(&r.sm)]));
-    let (y_lo, y_hi) = bounds(rows.iter().flat_map(|r| [r.ret.mean - spread(&r.ret), r.ret.mean + spread(&r.ret)]));
-    let (x, y) = (padded(x_lo, x_hi), padded(y_lo, y_hi));
-    let (fx, fy) = (tick_format(x.start, x.end), tick_format(y.start, y.end));
-    let mut chart = linear_chart(&area, x, y, 80)?;
-    styled(&mut chart.configure_mesh(), "Sm (lower = smoother)", "evaluation return", theme)
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
-        .draw()?;
+    let mut chart = return_vs_sm_chart(&area, rows, theme)?;
     for r in rows {
         error_bars(&mut chart, (r.sm.mean, r.ret.mean), (r.sm.sd, r.ret.sd), theme.colour(&r.method))?;
     }
@@ -482,16 +495,7 @@ where
     let mut legend = legend_of(methods.into_iter(), theme);
     legend.push(("front over all methods".into(), BLACK));
     let area = frame(root, &title, &legend, theme)?;
-    let spread = |s: &Stat| if s.sd.is_finite() { s.sd } else { 0.0 };
-    let (x_lo, x_hi) = bounds(rows.iter().flat_map(|r| [r.sm.mean - spread(&r.sm), r.sm.mean + spread(&r.sm)]));
-    let (y_lo, y_hi) = bounds(rows.iter().flat_map(|r| [r.ret.mean - spread(&r.ret), r.ret.mean + spread(&r.ret)]));
-    let (x, y) = (padded(x_lo, x_hi), padded(y_lo, y_hi));
-    let (fx, fy) = (tick_format(x.start, x.end), tick_format(y.start, y.end));
-    let mut chart = linear_chart(&area, x, y, 80)?;
-    styled(&mut chart.configure_mesh(), "Sm (lower = smoother)", "evaluation return", theme)
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
-        .draw()?;
+    let mut chart = return_vs_sm_chart(&area, rows, theme)?;
     for r in rows {
         let colour = theme.colour(split_variant(&r.method).0);
         error_bars(&mut chart, (r.sm.mean, r.ret.mean), (r.sm.sd, r.ret.sd), colour)?;

@@ -227,9 +227,8 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
     };
     let find = |task: &str, method: &str| rows.iter().find(|r| r.task == task && r.method == method);
     let mut methods: Vec<String> = rows.iter().map(|r| r.method.clone()).filter(|m| m != "vanilla").collect();
-    methods.sort_by(|a, b| {
-        order(a).cmp(&order(b)).then(split_variant(a).0.cmp(split_variant(b).0)).then(by_point(a, b))
-    });
+    methods
+        .sort_by(|a, b| order(a).cmp(&order(b)).then(split_variant(a).0.cmp(split_variant(b).0)).then(by_point(a, b)));
     methods.dedup();
     let headlines = methods
         .into_iter()

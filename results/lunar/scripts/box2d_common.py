@@ -48,20 +48,26 @@ def summary(eps):
                 mean_len=float(np.mean([e["len"] for e in eps])), **c)
 
 
-def actor(path):
-    """Our trained policy's deterministic action, in numpy: the plain tanh MLP 8-64-64-2 of
+def actor_mean(path):
+    """Our trained policy's action mean, unclipped, in numpy: the plain tanh MLP 8-64-64-2 of
     model.safetensors (transfer.py checks this port against the Rust policy to 1.4e-6)."""
     from safetensors.numpy import load_file
     w = load_file(path)
     W = [w[f"actor.{k}.weight"].astype(np.float32) for k in ("0", "1", "out")]
     b = [w[f"actor.{k}.bias"].astype(np.float32) for k in ("0", "1", "out")]
 
-    def act(obs):
+    def mean(obs):
         x = np.asarray(obs, dtype=np.float32)
         x = np.tanh(x @ W[0].T + b[0])
         x = np.tanh(x @ W[1].T + b[1])
-        return np.clip(x @ W[2].T + b[2], -1.0, 1.0)
-    return act
+        return x @ W[2].T + b[2]
+    return mean
+
+
+def actor(path):
+    """The deterministic action the workbench takes: [`actor_mean`] clipped to [-1, 1]."""
+    mean = actor_mean(path)
+    return lambda obs: np.clip(mean(obs), -1.0, 1.0)
 
 
 def slope_scene(degrees, height, tilt=0.0):

@@ -7,27 +7,15 @@ import json, sys
 import numpy as np
 from safetensors.numpy import load_file
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from box2d_common import evaluate, summary
+from box2d_common import actor_mean, evaluate, summary
 
 runs, dumps, out = sys.argv[1:4]
 
 
-def load_policy(path):
-    w = load_file(path)
-    W = [w[f"actor.{k}.weight"].astype(np.float32) for k in ("0", "1", "out")]
-    b = [w[f"actor.{k}.bias"].astype(np.float32) for k in ("0", "1", "out")]
-
-    def mean(obs):
-        x = np.asarray(obs, dtype=np.float32)
-        x = np.tanh(x @ W[0].T + b[0])
-        x = np.tanh(x @ W[1].T + b[1])
-        return x @ W[2].T + b[2]
-    return mean, sorted(w.keys())
-
-
 report = {}
 for s in range(3):
-    mean, keys = load_policy(f"{runs}/s{s}/model.safetensors")
+    path = f"{runs}/s{s}/model.safetensors"
+    mean, keys = actor_mean(path), sorted(load_file(path).keys())
     d = json.load(open(f"{dumps}/rust_s{s}.json"))
     fx = np.abs(mean(np.array(d["fixed_obs"])) - np.array(d["fixed_mean"])).max()
     tr = max(np.abs(mean(np.array(t["obs"])) - np.array(t["mean"])).max() for t in d["trajectories"])
