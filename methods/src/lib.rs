@@ -8,6 +8,7 @@ pub mod activation;
 pub mod actor;
 pub mod caps;
 pub mod fast_tanh;
+pub mod frozen;
 pub mod init;
 pub mod l2c2;
 pub mod lipsnet;
@@ -20,6 +21,7 @@ pub mod params;
 
 pub use activation::Activation;
 pub use actor::ActorMean;
+pub use frozen::{Dense, FrozenActor, FrozenMlp};
 pub use method::{Architecture, Family, Method, MethodParams, Regularizer};
 pub use mlp::Mlp;
 pub use optim::Adam;

@@ -23,6 +23,7 @@
 //! * `obs`: f and K take the observation itself, J_f = ∂f/∂obs (LucienJi's robotics port).
 
 use crate::activation::softplus;
+use crate::frozen::{Dense, FrozenActor, FrozenMlp};
 use crate::mlp::{Linear, apply_hidden, hidden_layers};
 use crate::{Activation, ParamStore, Rng, init};
 use candle_core::{Result, Tensor};
@@ -30,7 +31,7 @@ use serde::{Deserialize, Serialize};
 
 /// Added under the square root of ‖J‖_F so that J = 0 (e.g. dead ReLUs, zero weights) has a finite
 /// gradient; negligible next to any real Jacobian (methods.md §4.6, "safe norm").
-const NORM_TINY: f64 = 1e-12;
+pub const NORM_TINY: f64 = 1e-12;
 
 /// LipsNet-L hyperparameters. Defaults are the seed paper's Gymnasium values (its hyperparameter
 /// table, collected in methods.md §9).
@@ -267,6 +268,18 @@ impl LipsNet {
         let (f, j) = self.f_and_jacobian(x)?;
         let denom = (Self::frobenius(&j)? + self.eps)?;
         self.k_value(x)?.broadcast_mul(&f)?.broadcast_div(&denom)
+    }
+
+    /// The evaluation network in plain numbers (`workbench export`).
+    pub fn frozen(&self) -> Result<FrozenActor> {
+        Ok(FrozenActor::LipsNet {
+            extractor: self.extractor.iter().map(|l| Dense::of(l, None)).collect::<Result<_>>()?,
+            extractor_activation: self.extractor_act,
+            f: FrozenMlp::of(&self.f_hidden, self.f_act, &self.f_out)?,
+            k: FrozenMlp::of(&self.k_hidden, self.k_act, &self.k_out)?,
+            eps: self.eps,
+            norm_tiny: NORM_TINY,
+        })
     }
 
     /// λ·mean_b K(h_b)², a scalar (methods.md §4.3: added once per minibatch to the PPO loss).

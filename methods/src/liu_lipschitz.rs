@@ -180,6 +180,11 @@ impl LiuLipschitz {
         bound.reshape(())
     }
 
+    /// The underlying MLP (its output weight unnormalised).
+    pub(crate) fn mlp(&self) -> &Mlp {
+        &self.mlp
+    }
+
     /// The action mean, (B, out). `train` changes nothing here.
     pub fn forward(&self, x: &Tensor, _train: bool) -> Result<Tensor> {
         let mut h = x.clone();

@@ -173,6 +173,11 @@ impl LocalSn {
         self.mlp.output.weight.as_tensor().broadcast_div(&self.sigma()?)? * self.delta
     }
 
+    /// The underlying MLP (its output weight unnormalised).
+    pub(crate) fn mlp(&self) -> &Mlp {
+        &self.mlp
+    }
+
     /// The action mean, (B, out). A training forward first advances the power iteration.
     pub fn forward(&self, x: &Tensor, train: bool) -> Result<Tensor> {
         if train && self.power_iterations > 0 {

@@ -7,6 +7,7 @@ pub mod csvio;
 pub mod deploy;
 pub mod display;
 pub mod eval;
+pub mod export;
 #[cfg(feature = "rerun")]
 pub mod inspect;
 pub mod obs_norm;

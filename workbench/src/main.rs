@@ -114,6 +114,22 @@ enum Command {
         #[command(flatten)]
         inspect: InspectArgs,
     },
+    /// Export a trained run's deterministic policy as ONNX: observation normalisation, the actor
+    /// mean (LipsNet's Jacobian normalisation as ONNX ops) and the clip to the action bounds.
+    /// The file is checked with tract against the workbench before it is moved into place.
+    Export {
+        /// Run directory written by `train`.
+        dir: PathBuf,
+        /// The ONNX file to write (input `observation` (batch, obs_dim), output `action`).
+        #[arg(long)]
+        out: PathBuf,
+        /// Probe observations for the round-trip check (0 skips it).
+        #[arg(long, default_value_t = 1000)]
+        check: usize,
+        /// Print what was written as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Sm of a logged action trajectory (one episode): a CSV with a header row and one column per
     /// action dimension, in the environment's units.
     Smoothness {
@@ -343,6 +359,26 @@ fn real_main() -> Result<()> {
             let ins = open_inspector(&target, "workbench-view")?.expect("a target is set");
             let summary = inspect_episodes(&ins, &dir, episodes)?;
             print_summary(&summary, false, Convention::Paper);
+        }
+        Command::Export { dir, out, check, json } => {
+            let r = workbench::export::export(&dir, &out, check)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                let checked = match r.max_abs_error {
+                    Some(e) => format!("tract round trip on {} observations: max |Δ| = {e:.2e}", r.checked),
+                    None => "not checked (--check 0)".into(),
+                };
+                let norm = if r.obs_normalized { ", observation normaliser included" } else { "" };
+                println!(
+                    "wrote {} ({} -> {}{norm}; {} nodes, {} bytes); {checked}",
+                    r.path.display(),
+                    r.obs_dim,
+                    r.act_dim,
+                    r.nodes,
+                    r.bytes
+                );
+            }
         }
         Command::Smoothness { csv, low, high, rate, json, sm_convention } => {
             smoothness_cmd(&csv, (&low, &high), rate, json, sm_convention)?
