@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# As run on 2026-12-17: the run in /work/runs_hand/rotate_z-s0, the binary copied to /tmp/wb-hand.
 # Deterministic evaluation of each snapshot: a run directory made of the run's config and the
 # snapshot's policy, evaluated by `workbench eval` (20 episodes, the run's evaluation seeds).
 set -euo pipefail

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# As run on 2026-12-17: the run in /work/runs_hand/rotate_z-s0, the binary copied to /tmp/wb-hand.
 # Keep a copy of each checkpoint's policy, named by its iteration.
 run=/work/runs_hand/rotate_z-s0
 mkdir -p /work/runs_hand/snapshots
