@@ -64,25 +64,6 @@ pub enum FrozenActor {
     },
 }
 
-impl FrozenActor {
-    pub fn in_dim(&self) -> usize {
-        match self {
-            Self::Mlp(m) => first_in(m, &[]),
-            Self::LipsNet { extractor, f, .. } => first_in(f, extractor),
-        }
-    }
-
-    pub fn out_dim(&self) -> usize {
-        match self {
-            Self::Mlp(m) | Self::LipsNet { f: m, .. } => m.output.out_dim,
-        }
-    }
-}
-
-fn first_in(m: &FrozenMlp, before: &[Dense]) -> usize {
-    before.first().or(m.hidden.first()).unwrap_or(&m.output).in_dim
-}
-
 impl ActorMean {
     /// The network an evaluation forward computes, with its weight normalisations folded in.
     pub fn frozen(&self) -> Result<FrozenActor> {

@@ -35,6 +35,8 @@ struct Graph {
     nodes: Vec<pb::NodeProto>,
     initializers: Vec<pb::TensorProto>,
     count: usize,
+    /// Scalar constants by their f32 bits, so each value is stored once.
+    scalars: std::collections::HashMap<u32, String>,
 }
 
 fn float_tensor(name: &str, values: Vec<f32>, dims: &[usize]) -> pb::TensorProto {
@@ -79,7 +81,13 @@ impl Graph {
     }
 
     fn scalar(&mut self, v: f64) -> String {
-        self.constant("c", vec![v as f32], &[])
+        let v = v as f32;
+        if let Some(name) = self.scalars.get(&v.to_bits()) {
+            return name.clone();
+        }
+        let name = self.constant("c", vec![v], &[]);
+        self.scalars.insert(v.to_bits(), name.clone());
+        name
     }
 
     /// An int64 vector constant (`Unsqueeze`'s axes).
@@ -118,14 +126,12 @@ impl Graph {
         self.op_with(op, inputs, Vec::new())
     }
 
-    /// x·Wᵀ + b, W stored transposed as (in, out) so one `MatMul` takes any batch shape.
-    fn dense(&mut self, x: &str, layer: &Dense) -> String {
-        let (o, i) = (layer.out_dim, layer.in_dim);
-        let wt: Vec<f32> = (0..i * o).map(|k| layer.weight[(k % o) * i + k / o]).collect();
-        let w = self.constant("weight_t", wt, &[i, o]);
-        let b = self.constant("bias", layer.bias.clone(), &[o]);
-        let xw = self.op("MatMul", &[x, &w]);
-        self.op("Add", &[&xw, &b])
+    /// x·Wᵀ + b for a (batch, in) `x`, as one `Gemm` on W as stored, (out, in). Returns the
+    /// output and the weight's name (LipsNet's Jacobian reuses the weight).
+    fn dense(&mut self, x: &str, layer: &Dense) -> (String, String) {
+        let w = self.constant("weight", layer.weight.clone(), &[layer.out_dim, layer.in_dim]);
+        let b = self.constant("bias", layer.bias.clone(), &[layer.out_dim]);
+        (self.op_with("Gemm", &[x, &w, &b], vec![int_attr("transB", 1)]), w)
     }
 
     fn activation(&mut self, act: Activation, z: &str) -> String {
@@ -136,15 +142,14 @@ impl Graph {
         }
     }
 
-    /// φ'(z) as `methods::Activation::derivative` computes it.
-    fn activation_derivative(&mut self, act: Activation, z: &str) -> String {
+    /// φ'(z) as `methods::Activation::derivative` computes it; `h` = φ(z).
+    fn activation_derivative(&mut self, act: Activation, z: &str, h: &str) -> String {
         let zero = self.scalar(0.0);
         let one = self.scalar(1.0);
         match act {
             Activation::Tanh => {
-                let t = self.op("Tanh", &[z]);
-                let t2 = self.op("Mul", &[&t, &t]);
-                self.op("Sub", &[&one, &t2])
+                let h2 = self.op("Mul", &[h, h]);
+                self.op("Sub", &[&one, &h2])
             }
             Activation::Relu => {
                 let positive = self.op("Greater", &[z, &zero]);
@@ -175,7 +180,7 @@ impl Graph {
     fn hidden(&mut self, x: &str, layers: &[Dense], act: Activation) -> String {
         let mut h = x.to_string();
         for layer in layers {
-            let z = self.dense(&h, layer);
+            let (z, _) = self.dense(&h, layer);
             h = self.activation(act, &z);
         }
         h
@@ -183,33 +188,32 @@ impl Graph {
 
     fn mlp(&mut self, x: &str, m: &FrozenMlp) -> String {
         let h = self.hidden(x, &m.hidden, m.activation);
-        self.dense(&h, &m.output)
+        self.dense(&h, &m.output).0
     }
 
     /// K(h)·f(h)/(sqrt(Σ J² + tiny) + ε), as `methods::lipsnet::LipsNet::forward`.
     fn lipsnet(&mut self, h: &str, f: &FrozenMlp, k: &FrozenMlp, eps: f64, norm_tiny: f64) -> String {
         // f's forward, keeping φ'(z_l) as (B, 1, H_l) for the Jacobian.
         let mut x = h.to_string();
-        let mut derivs = Vec::with_capacity(f.hidden.len());
+        let mut hidden = Vec::with_capacity(f.hidden.len()); // (weight, φ'(z) as (B, 1, H))
         let axis1 = self.ints("axes", vec![1]);
         for layer in &f.hidden {
-            let z = self.dense(&x, layer);
-            let d = self.activation_derivative(f.activation, &z);
-            derivs.push(self.op("Unsqueeze", &[&d, &axis1]));
+            let (z, w) = self.dense(&x, layer);
             x = self.activation(f.activation, &z);
+            let d = self.activation_derivative(f.activation, &z, &x);
+            hidden.push((w, self.op("Unsqueeze", &[&d, &axis1])));
         }
-        let f_value = self.dense(&x, &f.output);
+        let (f_value, w_out) = self.dense(&x, &f.output);
         // G ← (G·φ'(z_l)) @ W_l from G = W_out: (out, H) then (B, out, H_{l−1}) by broadcasting.
         let norm = if f.hidden.is_empty() {
             // No hidden layer: J = W_out for every input, so its norm is a constant.
             let sq: f64 = f.output.weight.iter().map(|w| (*w as f64).powi(2)).sum();
             self.scalar((sq + norm_tiny).sqrt())
         } else {
-            let mut g = self.constant("jacobian_w_out", f.output.weight.clone(), &[f.output.out_dim, f.output.in_dim]);
-            for (layer, d) in f.hidden.iter().zip(&derivs).rev() {
-                let w = self.constant("jacobian_w", layer.weight.clone(), &[layer.out_dim, layer.in_dim]);
+            let mut g = w_out;
+            for (w, d) in hidden.iter().rev() {
                 let scaled = self.op("Mul", &[&g, d]);
-                g = self.op("MatMul", &[&scaled, &w]);
+                g = self.op("MatMul", &[&scaled, w]);
             }
             let sq =
                 self.op_with("ReduceSumSquare", &[&g], vec![ints_attr("axes", vec![1, 2]), int_attr("keepdims", 0)]);
@@ -256,8 +260,7 @@ pub fn policy_model(policy: &Policy, action: &BoxSpace, metadata: &[(&str, Strin
     if let Some(norm) = &policy.obs_norm {
         let d = norm.dim();
         let mean = g.constant("obs_mean", norm.mean.iter().map(|m| *m as f32).collect(), &[d]);
-        let scale: Vec<f32> = norm.var.iter().map(|v| (1.0 / (v.sqrt() + crate::obs_norm::EPS)) as f32).collect();
-        let scale = g.constant("obs_scale", scale, &[d]);
+        let scale = g.constant("obs_scale", norm.scale().into_iter().map(|s| s as f32).collect(), &[d]);
         let centred = g.op("Sub", &[&x, &mean]);
         x = g.op("Mul", &[&centred, &scale]);
     }
@@ -332,12 +335,9 @@ pub fn run_onnx(path: &std::path::Path, obs: &[f32], obs_dim: usize) -> Result<V
         .and_then(|m| m.with_input_fact(0, f32::fact([rows, obs_dim]).into()))
         .and_then(|m| m.into_optimized())
         .and_then(|m| m.into_runnable())
-        .map_err(|e| anyhow::anyhow!("{e:?}"))
         .with_context(|| format!("tract cannot load {}", path.display()))?;
-    let input = Tensor::from_shape(&[rows, obs_dim], obs).map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let out = plan.run(tvec!(input.into())).map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let view = out[0].to_plain_array_view::<f32>().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    Ok(view.iter().copied().collect())
+    let out = plan.run(tvec!(Tensor::from_shape(&[rows, obs_dim], obs)?.into()))?;
+    Ok(out[0].to_plain_array_view::<f32>()?.iter().copied().collect())
 }
 
 /// max |a − b| over the elements; NaN if any difference is NaN (`f32::max` would drop it).

@@ -60,9 +60,14 @@ impl ObsNorm {
         }
     }
 
+    /// 1 / (std + eps) per dimension.
+    pub fn scale(&self) -> Vec<f64> {
+        self.var.iter().map(|v| 1.0 / (v.sqrt() + EPS)).collect()
+    }
+
     /// `(x − mean) / (std + eps)` row by row, in f64, rounded to f32.
     pub fn normalize(&self, x: &[f32]) -> Vec<f32> {
-        let scale: Vec<f64> = self.var.iter().map(|v| 1.0 / (v.sqrt() + EPS)).collect();
+        let scale = self.scale();
         let d = self.dim();
         x.iter().enumerate().map(|(i, v)| ((*v as f64 - self.mean[i % d]) * scale[i % d]) as f32).collect()
     }
