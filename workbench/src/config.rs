@@ -190,6 +190,9 @@ fn task_family(table: &toml::Table) -> Option<String> {
 ///   256 × 16 in 2 minibatches of 2048: with rsl_rl's 128 × 24 in 4 of 768 the gradient noise
 ///   alone moved the 20-D Gaussian by KL 0.025 per update at the 1e-5 floor of the adaptive
 ///   rate, which sat there; minibatches of 2048 let it settle at ~1.5e-4 (probe runs, seed 0).
+///   Its `bounds_loss_coef` 1e-4 is rl_games' penalty on the mean past ±1.1. It belongs to the
+///   paper's PPO; at this batch it does not keep the trained mean inside (72 % of its entries
+///   sit past ±1.1, against 67 % without it; results/shadow_hand/bounds_loss).
 pub fn ppo_defaults(family: &str) -> PpoConfig {
     let robotics = |std: f64| PpoConfig { log_std_init: std.ln(), ..PpoConfig::robotics() };
     match family {
@@ -205,6 +208,7 @@ pub fn ppo_defaults(family: &str) -> PpoConfig {
             n_steps: 16,
             batch_size: 256 * 16 / 2,
             num_minibatches: Some(2),
+            bounds_loss_coef: 1e-4,
             ..PpoConfig::robotics()
         },
         _ => PpoConfig::robotics(),

@@ -87,6 +87,11 @@ pub struct PpoConfig {
     /// `reward_shaper.scale_value`; SB3 and rsl_rl have none: 1). The logged returns are the
     /// task's own.
     pub reward_scale: f64,
+    /// Weight of rl_games' action-bounds loss (`bounds_loss_coef`; 1e-4 in IsaacGymEnvs'
+    /// `ShadowHandPPO.yaml`, the paper's PPO for its IsaacGym tasks; SB3 and rsl_rl have none:
+    /// 0). See [`bounds_loss`]: it penalises the actor mean beyond 1.1× the action bounds,
+    /// where the environment's clip leaves the surrogate no gradient to pull it back.
+    pub bounds_loss_coef: f64,
 }
 
 impl Default for PpoConfig {
@@ -116,6 +121,7 @@ impl Default for PpoConfig {
             value_activation: Activation::Tanh,
             log_std_init: 0.0,
             reward_scale: 1.0,
+            bounds_loss_coef: 0.0,
         }
     }
 }
@@ -199,6 +205,32 @@ pub fn value_loss(
     }
 }
 
+/// rl_games' bounds loss (`a2c_continuous.bound_loss`): `mean_batch Σ_j max(|u_j| − 1.1, 0)²`,
+/// with `u = (mean − centre) / half_range` the actor mean in units of the action bounds, so on
+/// IsaacGym's [−1, 1] actions it is rl_games' own. Dimensions with an unbounded side
+/// (`half_range = ∞`) contribute nothing.
+pub fn bounds_loss(mean: &Tensor, centre: &Tensor, half_range: &Tensor) -> candle_core::Result<Tensor> {
+    const SOFT_BOUND: f64 = 1.1;
+    let u = mean.broadcast_sub(centre)?.broadcast_div(half_range)?;
+    (u.abs()? - SOFT_BOUND)?.relu()?.sqr()?.sum(1)?.mean_all()
+}
+
+/// The centre and half-range of `space` as (1, dims) tensors for [`bounds_loss`]; an unbounded
+/// dimension gets centre 0 and half-range ∞.
+fn bounds_scale(space: &tasks::BoxSpace) -> candle_core::Result<(Tensor, Tensor)> {
+    let (centre, half): (Vec<f32>, Vec<f32>) =
+        space
+            .low
+            .iter()
+            .zip(&space.high)
+            .map(|(&lo, &hi)| {
+                if lo.is_finite() && hi.is_finite() { ((hi + lo) / 2.0, (hi - lo) / 2.0) } else { (0.0, f32::INFINITY) }
+            })
+            .unzip();
+    let dims = centre.len();
+    Ok((Tensor::from_vec(centre, (1, dims), &Device::Cpu)?, Tensor::from_vec(half, (1, dims), &Device::Cpu)?))
+}
+
 impl PpoConfig {
     /// rsl_rl's PPO with legged_gym's `LeggedRobotCfgPPO` (and rsl_rl's `ActorCritic` init):
     /// the defaults of the robotics families. legged_gym runs 4096 envs on a GPU; 128 here is
@@ -231,6 +263,7 @@ impl PpoConfig {
             // rsl_rl init_noise_std = 1.0
             log_std_init: 0.0,
             reward_scale: 1.0,
+            bounds_loss_coef: 0.0,
         }
     }
 
@@ -286,6 +319,9 @@ impl PpoConfig {
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
             bail!("ppo.learning_rate must be a positive number");
+        }
+        if !(self.bounds_loss_coef >= 0.0 && self.bounds_loss_coef.is_finite()) {
+            bail!("ppo.bounds_loss_coef must be a number ≥ 0 (0 turns it off)");
         }
         if self.value_hidden.contains(&0) {
             bail!("ppo.value_hidden sizes must be at least 1");
@@ -775,6 +811,7 @@ impl Trainer {
             &ro.advantages
         };
         let per_minibatch_norm = self.cfg.normalize_advantage && self.cfg.advantage_norm == AdvantageNorm::Minibatch;
+        let bounds = if self.cfg.bounds_loss_coef > 0.0 { Some(bounds_scale(&self.env.spec().action)?) } else { None };
         let (minibatch_size, minibatches) = self.cfg.minibatches(n);
         for _ in 0..self.cfg.n_epochs {
             shuffle(&mut indices, &mut self.rng);
@@ -820,8 +857,12 @@ impl Trainer {
                 let mut loss =
                     ((&policy_loss + (&entropy_loss * self.cfg.ent_coef)?)? + (&value_loss * self.cfg.vf_coef)?)?;
 
-                // The method's own terms, each already weighted, added to the PPO loss.
+                // rl_games' bounds loss and the method's own terms, each already weighted, added
+                // to the PPO loss.
                 let mut terms: Vec<(&'static str, Tensor)> = Vec::new();
+                if let Some((centre, half_range)) = &bounds {
+                    terms.push(("bounds_loss", (bounds_loss(&mean, centre, half_range)? * self.cfg.bounds_loss_coef)?));
+                }
                 if let Some(aux) = self.policy.actor.aux_loss(&obs)? {
                     terms.push((self.policy.actor.aux_loss_name(), aux));
                 }
@@ -1200,6 +1241,62 @@ mod tests {
         let bad = PpoConfig { learner_threads: 0, ..PpoConfig::default() };
         assert!(bad.validate().unwrap_err().to_string().contains("ppo.learner_threads"));
         assert!(PpoConfig::robotics().validate().is_ok());
+    }
+
+    #[test]
+    fn bounds_loss_matches_a_hand_computed_case() {
+        let t = |v: Vec<f32>, shape: (usize, usize)| Tensor::from_vec(v, shape, &Device::Cpu).unwrap();
+        // Bounds [−1, 1], [0, 4] (centre 2, half-range 2) and [−∞, ∞].
+        let space = tasks::BoxSpace::new(vec![-1.0, 0.0, f32::NEG_INFINITY], vec![1.0, 4.0, f32::INFINITY]);
+        let (centre, half) = bounds_scale(&space).unwrap();
+        // u = (2.1, 0.5, ·) and (−1.6, −1.2, ·): excesses (1.0, 0) and (0.5, 0.1); the
+        // unbounded dimension never counts, however large.
+        let mean = t(vec![2.1, 3.0, 1e6, -1.6, -0.4, -1e6], (2, 3));
+        let got = bounds_loss(&mean, &centre, &half).unwrap().to_scalar::<f32>().unwrap();
+        let want = (1.0f32 + 0.25 + 0.01) / 2.0;
+        assert!((got - want).abs() < 1e-5, "{got} vs {want}");
+        let inside = t(vec![1.1, 4.2, 0.0, -1.05, -0.2, 0.0], (2, 3));
+        assert_eq!(bounds_loss(&inside, &centre, &half).unwrap().to_scalar::<f32>().unwrap(), 0.0);
+        let bad = PpoConfig { bounds_loss_coef: -1e-4, ..PpoConfig::robotics() };
+        assert!(bad.validate().unwrap_err().to_string().contains("ppo.bounds_loss_coef"));
+    }
+
+    /// With zero advantages the surrogate has no gradient, so only the bounds loss can move
+    /// an actor mean parked at 8, far outside Pendulum's ±2: with it on, one update pulls the mean
+    /// back towards ±2.2; with it off, the mean stays put.
+    #[test]
+    fn the_bounds_loss_pulls_the_actor_mean_back_inside_the_bounds() {
+        let mean_after_update = |coef: f64| -> (f32, Option<f64>) {
+            let cfg = PpoConfig { bounds_loss_coef: coef, ent_coef: 0.0, obs_norm: false, ..robotics_small() };
+            let mut t = Trainer::new(&tasks::TaskParams::named("pendulum"), cfg, Method::vanilla(), 0).unwrap();
+            let bias = t.policy.params.get("actor.out.bias").expect("the actor's output bias").clone();
+            bias.set(&Tensor::new(&[8.0f32], &Device::Cpu).unwrap()).unwrap();
+            let n = 96;
+            let obs: Vec<f32> = (0..n * 3).map(|i| ((i % 7) as f32 - 3.0) * 0.1).collect();
+            let ro = Rollout {
+                next_obs: obs.clone(),
+                actions: vec![2.0; n],
+                means: t.policy.act_mean(&obs).unwrap(),
+                std: t.policy.std().unwrap(),
+                log_probs: vec![0.0; n],
+                rewards: vec![0.0; n],
+                dones: vec![false; n],
+                values: vec![0.0; n],
+                advantages: vec![0.0; n],
+                returns: vec![0.0; n],
+                critic_obs: Vec::new(),
+                obs,
+            };
+            let stats = t.update(&ro).unwrap().means();
+            let mean = t.policy.act_mean(&ro.obs).unwrap();
+            (mean.iter().sum::<f32>() / n as f32, stats.get("bounds_loss").copied())
+        };
+        let (off, off_logged) = mean_after_update(0.0);
+        let (on, on_logged) = mean_after_update(1.0);
+        assert!((off - 8.0).abs() < 1e-3, "without the loss the mean moved to {off}");
+        assert!(on < off - 0.3, "the loss did not pull the mean back: {on} vs {off}");
+        assert_eq!(off_logged, None, "a zero weight logs no term");
+        assert!(on_logged.is_some_and(|v| v > 1.0), "the weighted term is logged: {on_logged:?}");
     }
 
     fn robotics_small() -> PpoConfig {
