@@ -52,6 +52,10 @@ pub struct EvalSummary {
     pub median_length: usize,
     pub returns: Vec<f64>,
     pub lengths: Vec<usize>,
+    /// Share of the applied action entries that sit on a bound, i.e. where the clip cut the
+    /// policy mean: near 1 is bang-bang control (NaN in summaries written before it existed).
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
+    pub saturation: f64,
     /// Means over episodes of the task's own figures (velocity: `vx_error`, `fall`, ...);
     /// NaN episode values (nothing to measure) are left out of a mean, and a figure no episode
     /// measured is left out.
@@ -187,6 +191,15 @@ pub fn summarize(task: &str, episodes: &[Episode], action: &tasks::BoxSpace) -> 
     let (return_mean, return_std) = mean_std(&returns);
     let (sm_mean, sm_std) = mean_std(&sm);
     let (sm_caps_mean, sm_caps_std) = mean_std(&sm_caps);
+    let (mut at_bound, mut entries) = (0usize, 0usize);
+    for row in episodes.iter().flat_map(|e| &e.actions) {
+        entries += row.len();
+        at_bound += row
+            .iter()
+            .zip(action.low.iter().zip(&action.high))
+            .filter(|(a, (lo, hi))| **a == **lo as f64 || **a == **hi as f64)
+            .count();
+    }
     let mut task_metrics = std::collections::BTreeMap::new();
     for (name, _) in episodes.first().map(|e| e.metrics.clone()).unwrap_or_default() {
         let values: Vec<f64> = episodes
@@ -212,6 +225,7 @@ pub fn summarize(task: &str, episodes: &[Episode], action: &tasks::BoxSpace) -> 
         median_length,
         returns,
         lengths,
+        saturation: at_bound as f64 / entries as f64,
         task_metrics,
     }
 }
@@ -224,4 +238,28 @@ pub fn convention_actions(actions: &Trajectory, action: &tasks::BoxSpace, conven
 pub fn evaluate(policy: &Policy, task: &TaskParams, seed: u64, episodes: usize) -> Result<EvalSummary> {
     let action = tasks::make_with(task)?.spec().action.clone();
     Ok(summarize(&task.name, &run_episodes(policy, task, seed, episodes)?, &action))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn saturation_counts_the_action_entries_on_a_bound() {
+        let action = tasks::BoxSpace::new(vec![-1.0, 0.0], vec![1.0, 2.0]);
+        let episode = |actions: Trajectory| Episode {
+            seed: 0,
+            ret: 0.0,
+            rewards: vec![0.0; actions.len()],
+            actions,
+            frames: Vec::new(),
+            metrics: Vec::new(),
+        };
+        // 8 entries, 3 on a bound (1.0 and −1.0 of the first dimension, 2.0 of the second);
+        // 0.0 is the first dimension's centre, not a bound.
+        let episodes =
+            [episode(vec![vec![1.0, 0.5], vec![0.0, 2.0]]), episode(vec![vec![-1.0, 1.0], vec![0.3, 1.999]])];
+        let s = summarize("t", &episodes, &action);
+        assert_eq!(s.saturation, 3.0 / 8.0);
+    }
 }

@@ -638,6 +638,9 @@ fn print_summary(s: &eval::EvalSummary, json: bool, convention: Convention) {
         println!("task {}  episodes {}  ({counted})", s.task, s.episodes);
         println!("return {:.3} ± {:.3}", s.return_mean, s.return_std);
         println!("Sm     {} ± {}  ({} convention)", display::sig(sm, 4), display::sig(sd, 3), convention.name());
+        if s.saturation.is_finite() {
+            println!("clip   {:.1} % of action entries on a bound (near 100 %: bang-bang)", 100.0 * s.saturation);
+        }
     }
 }
 

@@ -569,6 +569,7 @@ pub(crate) fn fake_cell(task: &str, method: &str, seed: u64, ret: f64, sm: f64, 
         median_length: 10,
         returns: vec![ret],
         lengths: vec![10],
+        saturation: 0.0,
         task_metrics: Default::default(),
     };
     CellResult { task: task.into(), method: method.into(), seed, dir, eval, deploy: None }
