@@ -217,7 +217,7 @@ pub fn bounds_loss(mean: &Tensor, centre: &Tensor, half_range: &Tensor) -> candl
 
 /// The centre and half-range of `space` as (1, dims) tensors for [`bounds_loss`]; an unbounded
 /// dimension gets centre 0 and half-range ∞.
-fn bounds_scale(space: &tasks::BoxSpace) -> candle_core::Result<(Tensor, Tensor)> {
+pub fn bounds_scale(space: &tasks::BoxSpace) -> candle_core::Result<(Tensor, Tensor)> {
     let (centre, half): (Vec<f32>, Vec<f32>) =
         space
             .low
@@ -435,7 +435,7 @@ pub fn clipped_surrogate(
 }
 
 /// `(x - mean) / (std + 1e-8)` with the unbiased std, as SB3 normalises advantages.
-fn normalize(x: &Tensor) -> candle_core::Result<Tensor> {
+pub fn normalize(x: &Tensor) -> candle_core::Result<Tensor> {
     let n = x.dims1()?;
     if n < 2 {
         return Ok(x.clone());
