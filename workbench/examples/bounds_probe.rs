@@ -35,11 +35,15 @@ fn main() -> Result<()> {
     let usage = "usage: bounds_probe RUN_DIR [ROLLOUTS]";
     let dir = args.next().context(usage)?;
     let rollouts: usize = args.next().map(|s| s.parse()).transpose().context(usage)?.unwrap_or(38);
+    anyhow::ensure!(
+        rollouts >= 2,
+        "ROLLOUTS must be at least 2, for the spread over minibatches (38 cover a 600-step episode)"
+    );
     let loaded = run::load(std::path::Path::new(&dir))?;
     let (method, _) = loaded.config.resolved_method()?;
     let mut trainer = Trainer::new(&loaded.config.task, loaded.config.ppo.clone(), method, loaded.config.seed)?;
     trainer.policy = loaded.policy;
-    let frozen_norm = trainer.policy.obs_norm.clone();
+    let (frozen_norm, frozen_critic_norm) = (trainer.policy.obs_norm.clone(), trainer.policy.critic_obs_norm.clone());
     let (centre, half_range) = ppo::bounds_scale(&trainer.env.spec().action)?;
     let (d, a) = (trainer.policy.obs_dim, trainer.policy.act_dim);
     let vars = trainer.policy.params.vars();
@@ -59,6 +63,7 @@ fn main() -> Result<()> {
     for r in 0..rollouts {
         let ro = trainer.collect_rollout()?;
         trainer.policy.obs_norm.clone_from(&frozen_norm);
+        trainer.policy.critic_obs_norm.clone_from(&frozen_critic_norm);
         let adv = if trainer.cfg.normalize_advantage && trainer.cfg.advantage_norm == AdvantageNorm::Batch {
             ppo::normalize(&Tensor::from_slice(&ro.advantages, ro.advantages.len(), &Device::Cpu)?)?.to_vec1()?
         } else {
