@@ -25,9 +25,8 @@ pub fn tanh_f32(x: f32) -> f32 {
     const B2: f32 = 2.268_434_6e-3;
     const B4: f32 = 1.185_347e-4;
     const B6: f32 = 1.198_258_4e-6;
-    if x.abs() < 4e-4 {
-        return x;
-    }
+    let tiny = x.abs() < 4e-4;
+    let x_in = x;
     let x = x.clamp(-CLAMP, CLAMP);
     let x2 = x * x;
     // Plain mul/add: `mul_add` becomes a libm call unless the build targets FMA hardware.
@@ -41,7 +40,8 @@ pub fn tanh_f32(x: f32) -> f32 {
     let mut q = x2 * B6 + B4;
     q = x2 * q + B2;
     q = x2 * q + B0;
-    (p / q).clamp(-1.0, 1.0)
+    // A select, not an early return, so that loops over it vectorise.
+    if tiny { x_in } else { (p / q).clamp(-1.0, 1.0) }
 }
 
 struct FastTanh;

@@ -7,6 +7,7 @@
 pub mod activation;
 pub mod actor;
 pub mod caps;
+pub mod dense;
 pub mod fast_tanh;
 pub mod frozen;
 pub mod init;

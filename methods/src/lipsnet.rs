@@ -211,9 +211,10 @@ impl LipsNet {
     /// J = W_L·diag(φ'(z_{L−1}))·W_{L−1}⋯diag(φ'(z₁))·W₁ is accumulated from the output side
     /// (reverse mode): G ← (G·φ'(z_l)[:, None, :]) @ W_l, starting from G = W_L. Each step costs
     /// B·out·H_l·H_{l−1}, so with one action and a 64-dim latent it is 64× cheaper than carrying
-    /// the (B, in, H) forward-mode Jacobian; the result is the same product. The rank-2 weight
-    /// stays on the right, which candle multiplies as one (B·out, ·) matmul without copying W
-    /// per sample.
+    /// the (B, in, H) forward-mode Jacobian; the result is the same product. The samples' rows
+    /// are stacked into one (B·out, H_l)·W_l product: candle's broadcast matmul would run B
+    /// products of `out` rows each. φ'(z) is taken from z, not from the output: ELU's y + 1 would
+    /// lose eᶻ's relative precision far below 0.
     fn f_and_jacobian(&self, x: &Tensor) -> Result<(Tensor, Tensor)> {
         let mut h = x.clone();
         let mut derivs = Vec::with_capacity(self.f_hidden.len());
@@ -227,18 +228,17 @@ impl LipsNet {
         let b = x.dim(0)?;
         let mut g = w_out.unsqueeze(0)?.broadcast_as((b, w_out.dim(0)?, w_out.dim(1)?))?;
         for (layer, d) in self.f_hidden.iter().zip(&derivs).rev() {
-            g = g.broadcast_mul(d)?.broadcast_matmul(layer.weight.as_tensor())?;
+            let w = layer.weight.as_tensor(); // (H_l, H_{l−1})
+            let (out, h) = (g.dim(1)?, w.dim(0)?);
+            let scaled = g.broadcast_mul(d)?.reshape((b * out, h))?;
+            g = crate::dense::matmul(&scaled, w)?.reshape((b, out, w.dim(1)?))?;
         }
         Ok((f, g.contiguous()?))
     }
 
     /// The unnormalised f(x), (B, out), of f's input x (the latent, see [`LipsNet::latent`]).
     pub fn f_value(&self, x: &Tensor) -> Result<Tensor> {
-        let mut h = x.clone();
-        for layer in &self.f_hidden {
-            h = self.f_act.forward(&layer.forward(&h)?)?;
-        }
-        self.f_out.forward(&h)
+        self.f_out.forward(&apply_hidden(&self.f_hidden, self.f_act, x)?)
     }
 
     /// sqrt(Σ J² + tiny) per sample, (B, 1).
@@ -254,11 +254,7 @@ impl LipsNet {
 
     /// K(x) = softplus(MLP_K(x)), shape (B, 1), x = K's input (the latent).
     pub fn k_value(&self, x: &Tensor) -> Result<Tensor> {
-        let mut h = x.clone();
-        for layer in &self.k_hidden {
-            h = self.k_act.forward(&layer.forward(&h)?)?;
-        }
-        softplus(&self.k_out.forward(&h)?)
+        softplus(&self.k_out.forward(&apply_hidden(&self.k_hidden, self.k_act, x)?)?)
     }
 
     /// The action mean K(h)·f(h)/(‖J_f(h)‖_F + ε), h = [`LipsNet::latent`] of the observation,

@@ -189,7 +189,8 @@ impl LiuLipschitz {
     pub fn forward(&self, x: &Tensor, _train: bool) -> Result<Tensor> {
         let mut h = x.clone();
         for (layer, c) in self.mlp.hidden.iter().zip(&self.cs) {
-            h = self.mlp.activation.forward(&layer.forward_with(&h, &Self::normalize(layer, c)?)?)?;
+            let weight = Self::normalize(layer, c)?;
+            h = crate::dense::dense(&h, &weight, layer.bias.as_tensor(), Some(self.mlp.activation))?;
         }
         let out = &self.mlp.output;
         out.forward_with(&h, &Self::normalize(out, self.cs.last().expect("the output layer has a c"))?)

@@ -32,7 +32,12 @@ impl Linear {
 
     /// The layer with a substituted weight (normalised variants reuse the bias and shapes).
     pub fn forward_with(&self, x: &Tensor, weight: &Tensor) -> Result<Tensor> {
-        x.matmul(&weight.t()?)?.broadcast_add(self.bias.as_tensor())
+        crate::dense::dense(x, weight, self.bias.as_tensor(), None)
+    }
+
+    /// `activation(self.forward(x))` as one fused op.
+    pub fn forward_act(&self, x: &Tensor, activation: Activation) -> Result<Tensor> {
+        crate::dense::dense(x, self.weight.as_tensor(), self.bias.as_tensor(), Some(activation))
     }
 
     pub fn in_dim(&self) -> usize {
@@ -102,7 +107,7 @@ pub fn hidden_layers(
 pub fn apply_hidden(layers: &[Linear], activation: Activation, x: &Tensor) -> Result<Tensor> {
     let mut h = x.clone();
     for layer in layers {
-        h = activation.forward(&layer.forward(&h)?)?;
+        h = layer.forward_act(&h, activation)?;
     }
     Ok(h)
 }
