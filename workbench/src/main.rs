@@ -176,9 +176,16 @@ enum Command {
         /// Gymnasium tasks, 128 for robots).
         #[arg(long)]
         n_envs: Option<usize>,
-        /// Instead: time one PPO update of each of the paper's eight methods, relative to Vanilla.
+        /// Instead: time one PPO update of each of the paper's eight methods, relative to Vanilla,
+        /// with its matrix FLOPs, the GFLOP/s it reaches and the machine's measured f32 peak.
         #[arg(long)]
         update_cost: bool,
+        /// With --update-cost: only these presets (repeatable; default all eight, Vanilla first).
+        #[arg(long = "method", requires = "update_cost")]
+        methods: Vec<String>,
+        /// Override a config key, as `train --set` (e.g. ppo.learner_threads=2).
+        #[arg(long)]
+        set: Vec<String>,
     },
     /// List the architectures, regularisers and presets with their hyperparameters.
     Methods {
@@ -258,21 +265,18 @@ fn main() {
 }
 
 fn real_main() -> Result<()> {
-    // candle's matmuls on these tiny tensors run best single-threaded (candle #3134); env
-    // stepping uses its own pool. Set before any thread starts.
-    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+    // candle's own threads stay off: its matmuls and element-wise maps would run on the global
+    // rayon pool and on a barrier pool pinned to the cores, competing with the env pool and the
+    // learner's pool (`ppo.learner_threads`), and gemm's own threading changes the bits. Set
+    // before any thread starts.
+    for var in ["RAYON_NUM_THREADS", "CANDLE_NUM_THREADS"] {
         // SAFETY: single-threaded at this point.
-        unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+        unsafe { std::env::set_var(var, "1") };
     }
     match Cli::parse().command {
         Command::Train { resume: Some(dir), inspect, .. } => {
             if inspect.rerun || inspect.rrd.is_some() {
                 bail!("--rerun/--rrd are not available with --resume; use `workbench view` on the finished run");
-            }
-            // run::resume reports a missing or bad config; here it only sets the thread count.
-            let text = std::fs::read_to_string(dir.join("config.toml")).unwrap_or_default();
-            if let Ok(cfg) = TrainConfig::from_toml(&text, "config.toml") {
-                use_learner_threads(cfg.ppo.learner_threads);
             }
             let summary = run::resume(&dir, true)?;
             print_summary(&summary, false, Convention::Paper);
@@ -298,7 +302,6 @@ fn real_main() -> Result<()> {
             }
             overrides.extend(set);
             let cfg = TrainConfig::resolve(config.as_deref(), &overrides)?;
-            use_learner_threads(cfg.ppo.learner_threads);
             let summary = match open_inspector(&inspect, "workbench-train")? {
                 None => run::train(&cfg, &out, true)?,
                 Some(ins) => {
@@ -384,12 +387,16 @@ fn real_main() -> Result<()> {
             smoothness_cmd(&csv, (&low, &high), rate, json, sm_convention)?
         }
         Command::Rollout { task, seed, actions, out } => rollout_cmd(&task, seed, &actions, &out)?,
-        Command::Perf { task, iterations, n_envs, update_cost } => {
-            let train = perf::preset_for(&task, n_envs)?;
+        Command::Perf { task, iterations, n_envs, update_cost, methods: only, set } => {
+            let train = perf::preset_for(&task, n_envs, &set)?;
             if update_cost {
-                let presets: Vec<&str> = methods::method::PRESETS.iter().map(|p| p.0).collect();
-                let costs = perf::update_costs(&train, &presets, iterations.max(1))?;
-                println!("{}", serde_json::to_string_pretty(&costs)?);
+                let presets: Vec<&str> = if only.is_empty() {
+                    methods::method::PRESETS.iter().map(|p| p.0).collect()
+                } else {
+                    only.iter().map(String::as_str).collect()
+                };
+                let report = perf::update_costs(&train, &presets, iterations.max(1))?;
+                println!("{}", serde_json::to_string_pretty(&report)?);
             } else {
                 let report = perf::run(&train, iterations.max(1))?;
                 println!("{}", serde_json::to_string_pretty(&report)?);
@@ -463,7 +470,6 @@ fn real_main() -> Result<()> {
         Command::Cell { config, out } => {
             let text = std::fs::read_to_string(&config).with_context(|| format!("cannot read {}", config.display()))?;
             let cfg = TrainConfig::from_toml(&text, &config.display().to_string())?;
-            use_learner_threads(cfg.ppo.learner_threads);
             bench::train_cell(&cfg, &out)?;
         }
         Command::Tasks => {
@@ -498,15 +504,6 @@ fn set_convention(ins: &mut Inspector, convention: Convention) {
 #[cfg(not(feature = "rerun"))]
 fn set_convention(ins: &mut Inspector, _: Convention) {
     match *ins {}
-}
-
-/// Training commands: candle's matmuls take `ppo.learner_threads` threads (candle 0.11 reads
-/// `RAYON_NUM_THREADS` at every matmul and gemm runs on the global rayon pool, which is sized
-/// from it at first use). The config wins over an inherited value, so bench cells get theirs.
-/// Call only while the process is single-threaded (before training or any pool starts).
-fn use_learner_threads(threads: usize) {
-    // SAFETY: called before any thread is spawned (config resolution starts none).
-    unsafe { std::env::set_var("RAYON_NUM_THREADS", threads.to_string()) };
 }
 
 fn open_inspector(args: &InspectArgs, app: &str) -> Result<Option<Inspector>> {

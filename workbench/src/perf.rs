@@ -39,6 +39,11 @@ pub struct PerfReport {
     pub raw_scaling: Vec<(usize, f64)>,
     /// Raw physics on the most cores over raw physics on one.
     pub raw_speedup: f64,
+    /// The same replay in lockstep, every env one step before any takes the next, as a rollout
+    /// steps them: each env's data must come back into cache every step, and the cores meet
+    /// once a step. The ceiling of a synchronous rollout; the env-by-env figure above is not.
+    pub raw_lockstep_env_steps_per_s: f64,
+    pub raw_lockstep_scaling: Vec<(usize, f64)>,
     /// Rounds behind each scaling figure (medians over rounds).
     pub scaling_rounds: usize,
     /// train / raw.
@@ -50,11 +55,13 @@ pub struct PerfReport {
 
 /// What `train` would run for Vanilla on the task: its family's PPO preset and method
 /// parameters (the robotics actor is ELU [512, 256, 128]), with `n_envs`.
-pub fn preset_for(task: &str, n_envs: Option<usize>) -> Result<TrainConfig> {
+/// `set` overrides any key afterwards, as `train --set` does.
+pub fn preset_for(task: &str, n_envs: Option<usize>, set: &[String]) -> Result<TrainConfig> {
     let mut overrides = vec![format!("task={}", toml::Value::String(task.to_string()))];
     if let Some(n) = n_envs {
         overrides.push(format!("ppo.n_envs={n}"));
     }
+    overrides.extend(set.iter().cloned());
     TrainConfig::resolve(None, &overrides)
 }
 
@@ -86,9 +93,9 @@ pub fn run(train: &TrainConfig, iterations: usize) -> Result<PerfReport> {
     let steps = actions.len() / spec.act_dim();
     // Scaling on 1..=cores threads, the thread counts taking turns within each round so that a
     // slow spell of a shared machine falls on all of them alike.
-    let (mut rollout_rounds, mut raw_rounds) = (Vec::new(), Vec::new());
+    let (mut rollout_rounds, mut raw_rounds, mut lockstep_rounds) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..SCALING_ROUNDS {
-        let (mut rollout_round, mut raw_round) = (Vec::new(), Vec::new());
+        let (mut rollout_round, mut raw_round, mut lockstep_round) = (Vec::new(), Vec::new(), Vec::new());
         for threads in 1..=cores {
             trainer.env.set_threads(threads);
             let t0 = Instant::now();
@@ -96,11 +103,29 @@ pub fn run(train: &TrainConfig, iterations: usize) -> Result<PerfReport> {
                 trainer.collect_rollout()?;
             }
             rollout_round.push(steps as f64 / t0.elapsed().as_secs_f64());
-            raw_round.push(raw_physics_rate(task, &start_states.tasks, &actions, spec.act_dim(), threads)?);
+            raw_round.push(raw_physics_rate(
+                task,
+                &start_states.tasks,
+                &actions,
+                spec.act_dim(),
+                threads,
+                Replay::EnvByEnv,
+            )?);
+            lockstep_round.push(raw_physics_rate(
+                task,
+                &start_states.tasks,
+                &actions,
+                spec.act_dim(),
+                threads,
+                Replay::Lockstep,
+            )?);
         }
         rollout_rounds.push(rollout_round);
         raw_rounds.push(raw_round);
+        lockstep_rounds.push(lockstep_round);
     }
+    let (lockstep_scaling, _) = medians(&lockstep_rounds);
+    let lockstep = lockstep_scaling.last().map_or(0.0, |l| l.1);
     let (rollout_scaling, rollout_speedup) = medians(&rollout_rounds);
     let (raw_scaling, raw_speedup) = medians(&raw_rounds);
     let raw = raw_scaling.last().map_or(0.0, |l| l.1);
@@ -117,6 +142,8 @@ pub fn run(train: &TrainConfig, iterations: usize) -> Result<PerfReport> {
         raw_physics_env_steps_per_s: raw,
         raw_scaling,
         raw_speedup,
+        raw_lockstep_env_steps_per_s: lockstep,
+        raw_lockstep_scaling: lockstep_scaling,
         scaling_rounds: SCALING_ROUNDS,
         ratio: train / raw,
         rollout_ratio: rollout / raw,
@@ -150,6 +177,7 @@ fn raw_physics_rate(
     actions: &[f32],
     act_dim: usize,
     threads: usize,
+    order: Replay,
 ) -> Result<f64> {
     let n_envs = states.len();
     let mut envs: Vec<Box<dyn tasks::Task>> = (0..n_envs).map(|_| tasks::make_with(task)).collect::<Result<_, _>>()?;
@@ -159,42 +187,115 @@ fn raw_physics_rate(
     let steps_per_env = actions.len() / act_dim / n_envs;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;
     let t0 = Instant::now();
-    pool.install(|| {
-        envs.par_iter_mut().enumerate().for_each(|(e, env)| {
+    pool.install(|| match order {
+        // Each env's whole trajectory at once: its data stays in cache from step to step.
+        Replay::EnvByEnv => envs.par_iter_mut().enumerate().for_each(|(e, env)| {
             for t in 0..steps_per_env {
                 env.simulate(&actions[(t * n_envs + e) * act_dim..][..act_dim]);
             }
-        })
+        }),
+        // Every env one step, then the next step, as a rollout must (the policy needs them all).
+        Replay::Lockstep => {
+            for t in 0..steps_per_env {
+                envs.par_iter_mut().enumerate().for_each(|(e, env)| {
+                    env.simulate(&actions[(t * n_envs + e) * act_dim..][..act_dim]);
+                })
+            }
+        }
     });
     Ok((steps_per_env * n_envs) as f64 / t0.elapsed().as_secs_f64())
 }
 
-/// Seconds per PPO update (n_epochs passes over one rollout) of one method.
+/// In which order [`raw_physics_rate`] replays the steps.
+#[derive(Clone, Copy)]
+enum Replay {
+    EnvByEnv,
+    Lockstep,
+}
+
+/// Seconds and matrix FLOPs per PPO update (n_epochs passes over one rollout) of one method.
 #[derive(Debug, Serialize)]
 pub struct UpdateCost {
     pub method: String,
     pub seconds_per_update: f64,
     /// Relative to the first method measured (vanilla).
     pub relative: f64,
+    /// Floating-point operations of the update's matrix products (2·m·n·k each, counted by
+    /// `methods::dense` as they run; element-wise work is not counted).
+    pub flops_per_update: u64,
+    pub achieved_gflops: f64,
+    /// `achieved_gflops` over the machine's measured peak on the learner's threads.
+    pub fraction_of_peak: f64,
+    /// Rollout samples consumed per second of update (what the PyTorch peer reports).
+    pub samples_per_s: f64,
 }
 
+/// `perf --update-cost`: the machine's matrix peak, then each method's update against it.
+#[derive(Debug, Serialize)]
+pub struct UpdateCostReport {
+    pub task: String,
+    /// Threads the learner's matrix products run on (`ppo.learner_threads`).
+    pub learner_threads: usize,
+    pub samples_per_update: usize,
+    pub epochs: usize,
+    pub minibatches: usize,
+    /// f32 GFLOP/s of the project's matrix kernel (gemm) on a (768×512)·(512×256) product,
+    /// best of 100, on 1 core and on the learner's threads.
+    pub peak_gflops_1_core: f64,
+    pub peak_gflops_learner_threads: f64,
+    pub methods: Vec<UpdateCost>,
+}
+
+/// The shape of the peak microbenchmark: a minibatch of the velocity preset through the
+/// robotics net's widest layer.
+pub const PEAK_SHAPE: (usize, usize, usize) = (768, 256, 512);
+
+/// Runs of the peak microbenchmark, of which the best counts (a few ms each; a shared VM's
+/// second core comes and goes).
+const PEAK_REPS: usize = 100;
+
 /// Time `repeats` updates of each preset on the same task (with the family's method
-/// parameters from `train`), after one warm-up update each.
-pub fn update_costs(train: &TrainConfig, presets: &[&str], repeats: usize) -> Result<Vec<UpdateCost>> {
+/// parameters from `train`), after one warm-up update each, and count their matrix FLOPs.
+pub fn update_costs(train: &TrainConfig, presets: &[&str], repeats: usize) -> Result<UpdateCostReport> {
     let (task, cfg) = (&train.task, train.ppo.clone());
+    let threads = cfg.learner_threads;
+    let peak_1 = methods::dense::peak_gflops(PEAK_SHAPE, 1, PEAK_REPS);
+    let peak = if threads > 1 { methods::dense::peak_gflops(PEAK_SHAPE, threads, PEAK_REPS) } else { peak_1 };
+    let samples = cfg.n_envs * cfg.n_steps;
     let mut out: Vec<UpdateCost> = Vec::new();
     for name in presets {
         let (method, _) = methods::Method::new(name, train.params.clone()).map_err(anyhow::Error::msg)?;
         let mut trainer = Trainer::new(task, cfg.clone(), method, 0)?;
         let ro = trainer.collect_rollout()?;
         trainer.update(&ro)?;
-        let t0 = Instant::now();
+        let (mut flops, t0) = (0, Instant::now());
         for _ in 0..repeats {
             trainer.update(&ro)?;
+            flops += trainer.last_update_flops;
         }
         let s = t0.elapsed().as_secs_f64() / repeats as f64;
+        let flops = flops / repeats as u64;
         let base = out.first().map_or(s, |b| b.seconds_per_update);
-        out.push(UpdateCost { method: name.to_string(), seconds_per_update: s, relative: s / base });
+        let gflops = flops as f64 / s / 1e9;
+        out.push(UpdateCost {
+            method: name.to_string(),
+            seconds_per_update: s,
+            relative: s / base,
+            flops_per_update: flops,
+            achieved_gflops: gflops,
+            fraction_of_peak: gflops / peak,
+            samples_per_s: samples as f64 / s,
+        });
     }
-    Ok(out)
+    let (_, minibatches) = cfg.minibatches(samples);
+    Ok(UpdateCostReport {
+        task: task.name.clone(),
+        learner_threads: threads,
+        samples_per_update: samples,
+        epochs: cfg.n_epochs,
+        minibatches,
+        peak_gflops_1_core: peak_1,
+        peak_gflops_learner_threads: peak,
+        methods: out,
+    })
 }

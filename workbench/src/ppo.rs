@@ -70,11 +70,11 @@ pub struct PpoConfig {
     /// the update sees frozen statistics — and CAPS's σ and L2C2's ε then act in normalised
     /// units, not the task's. Evaluation applies the saved statistics without updating them.
     pub obs_norm: bool,
-    /// Threads for candle's matmuls (the learner). candle 0.11 reads `RAYON_NUM_THREADS` on
-    /// every matmul and gemm runs its tasks on the current rayon pool, so the training
-    /// commands set `RAYON_NUM_THREADS` (and so the global pool) from this before any thread
-    /// starts; env stepping keeps its own pool. 1 (default) suits the Gymnasium nets; see
-    /// `ppo::tests::update_wall_time` for the robotics nets.
+    /// Threads of the update (the learner): its large matrix products are split into this many
+    /// blocks on a pool of its own (`methods::dense::with_matrix_threads`); the rollout keeps
+    /// the env pool. A product's blocks are computed as they would be whole, so the numbers
+    /// depend on the seed alone, not on this count (`ppo::tests::learner_threads_change_no_bit`).
+    /// 1 (default) suits the 64-wide Gymnasium nets, whose products are too small to split.
     pub learner_threads: usize,
     /// Critic hidden layers (SB3 MlpPolicy `net_arch` vf=[64, 64]). The actor's shape belongs
     /// to its architecture (`params.mlp`, `params.lipsnet`, ...).
@@ -257,7 +257,7 @@ impl PpoConfig {
             normalize_advantage: true,
             advantage_norm: AdvantageNorm::Batch,
             obs_norm: true,
-            learner_threads: 1,
+            learner_threads: 2,
             value_hidden: vec![512, 256, 128],
             value_activation: Activation::Elu,
             // rsl_rl init_noise_std = 1.0
@@ -465,6 +465,10 @@ pub struct Trainer {
     pub new_draws: Vec<(usize, Vec<(String, f64)>)>,
     /// The names of the task's episode figures, the `task/<name>` columns.
     metric_columns: Vec<String>,
+    /// The update's threads (`ppo.learner_threads` > 1).
+    learner_pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+    /// Matrix-product FLOPs of the last update (`workbench perf --update-cost`).
+    pub last_update_flops: u64,
 }
 
 impl Trainer {
@@ -625,14 +629,16 @@ impl Trainer {
     /// generator; each training env from its own seed (see [`seeds`]).
     pub fn new(task: &tasks::TaskParams, cfg: PpoConfig, method: Method, seed: u64) -> Result<Self> {
         cfg.validate()?;
-        let threads = candle_core::utils::get_num_threads();
-        if threads != cfg.learner_threads {
-            eprintln!(
-                "warning: ppo.learner_threads = {} but candle's matmuls run on {threads} (RAYON_NUM_THREADS); \
-                 only the workbench's training commands set it from the config",
-                cfg.learner_threads
-            );
-        }
+        let learner_pool = match cfg.learner_threads {
+            1 => None,
+            n => Some(std::sync::Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .thread_name(|i| format!("learner-{i}"))
+                    .build()
+                    .context("starting the learner's threads")?,
+            )),
+        };
         let mut env = VecEnv::new(task, cfg.n_envs, 0)?;
         let (obs_dim, act_dim) = (env.spec().obs_dim(), env.spec().act_dim());
         let mut rng = Rng::seed_from_u64(seed);
@@ -657,6 +663,8 @@ impl Trainer {
             episodes: EpisodeLog::new(n, n_terms),
             new_draws: Vec::new(),
             metric_columns,
+            learner_pool,
+            last_update_flops: 0,
         })
     }
 
@@ -794,8 +802,24 @@ impl Trainer {
         Ok(ro)
     }
 
-    /// `n_epochs` passes of shuffled minibatches over the rollout (SB3 `PPO.train`).
+    /// `n_epochs` passes of shuffled minibatches over the rollout (SB3 `PPO.train`), on the
+    /// learner's threads.
     pub fn update(&mut self, ro: &Rollout) -> Result<UpdateStats> {
+        let pool = self.learner_pool.clone();
+        let mut counted = || {
+            let before = methods::dense::matmul_flops();
+            let stats = self.update_minibatches(ro);
+            (stats, methods::dense::matmul_flops() - before)
+        };
+        let (stats, flops) = match pool {
+            None => counted(),
+            Some(pool) => pool.install(|| methods::dense::with_matrix_threads(pool.current_num_threads(), counted)),
+        };
+        self.last_update_flops = flops;
+        stats
+    }
+
+    fn update_minibatches(&mut self, ro: &Rollout) -> Result<UpdateStats> {
         let (d, a) = (self.policy.obs_dim, self.policy.act_dim);
         let n = ro.rewards.len();
         let not_done: Vec<f32> = ro.dones.iter().map(|&done| if done { 0.0 } else { 1.0 }).collect();
@@ -1348,18 +1372,11 @@ mod tests {
         }
     }
 
-    /// One robotics-sized update (actor and critic [512, 256, 128] ELU, obs 48, act 12, 24×64
-    /// samples, 5 epochs × 4 minibatches). Run with each thread count, e.g.
-    /// `RAYON_NUM_THREADS=2 cargo test --release -p workbench --lib update_wall_time -- --ignored --nocapture`.
-    /// Measured on the 2-core dev box while other builds ran (load ≈ 5.7): 1 thread 0.61–0.64 s,
-    /// 2 threads 1.3–2.0 s per update — under contention the second thread only costs; measure
-    /// again on an idle machine before raising `learner_threads`.
-    #[test]
-    #[ignore = "a timing, not a check"]
-    fn update_wall_time() {
+    /// A trainer with the velocity family's networks for `arch` (obs 48, act 12, [512, 256, 128]
+    /// ELU critic) and a random rollout of 16 envs × 24 steps (4 minibatches of 96).
+    fn robotics_update(arch: methods::Architecture, learner_threads: usize) -> (Trainer, Rollout) {
         use rand::Rng as _;
-        let threads = candle_core::utils::get_num_threads();
-        let cfg = PpoConfig { learner_threads: threads, ..PpoConfig::robotics() };
+        let cfg = PpoConfig { n_envs: 16, learner_threads, ..PpoConfig::robotics() };
         let mut t = Trainer::new(
             &tasks::TaskParams::named("pendulum"),
             PpoConfig { n_envs: 1, ..cfg.clone() },
@@ -1368,9 +1385,14 @@ mod tests {
         )
         .unwrap();
         t.cfg = cfg.clone();
+        t.learner_pool = (learner_threads > 1).then(|| {
+            std::sync::Arc::new(rayon::ThreadPoolBuilder::new().num_threads(learner_threads).build().unwrap())
+        });
         let params = methods::MethodParams::paper(methods::Family::Velocity);
-        let (d, a, n) = (48, 12, 24 * 64);
-        t.policy = Policy::new(d, a, &cfg, methods::Architecture::Mlp, &params, &mut t.rng).unwrap();
+        t.method = Method { architecture: arch, ..Method::vanilla() };
+        t.method.params = params.clone();
+        let (d, a, n) = (48, 12, 24 * 16);
+        t.policy = Policy::new(d, a, &cfg, arch, &params, &mut t.rng).unwrap();
         t.optimizer = Adam::new(t.policy.params.vars(), cfg.learning_rate, cfg.adam_eps).unwrap();
         let mut rng = Rng::seed_from_u64(1);
         let mut r = |k: usize| (0..k).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<_>>();
@@ -1388,13 +1410,70 @@ mod tests {
             returns: r(n),
             critic_obs: Vec::new(),
         };
-        t.update(&ro).unwrap(); // warm-up
-        let reps = 3;
-        let start = std::time::Instant::now();
-        for _ in 0..reps {
+        (t, ro)
+    }
+
+    fn parameter_bits(t: &Trainer) -> Vec<Vec<u32>> {
+        t.policy
+            .params
+            .vars()
+            .iter()
+            .map(|v| {
+                v.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap().iter().map(|x| x.to_bits()).collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn learner_threads_change_no_bit() {
+        // The products of these nets are large enough to be split into blocks (96·512·256
+        // multiply-adds), which the threads share; the parameters after two updates must not
+        // depend on how many threads computed them.
+        let after = |threads: usize| {
+            let (mut t, ro) = robotics_update(methods::Architecture::Mlp, threads);
             t.update(&ro).unwrap();
-        }
-        let s = start.elapsed().as_secs_f64() / reps as f64;
-        println!("update_wall_time: {threads} thread(s): {s:.3} s per update ({n} samples, 5 epochs x 4 minibatches)");
+            t.update(&ro).unwrap();
+            parameter_bits(&t)
+        };
+        let one = after(1);
+        assert_eq!(one, after(2), "2 learner threads changed the parameters");
+        assert_eq!(one, after(3), "3 learner threads changed the parameters");
+    }
+
+    /// 2·rows·in·out for each layer of `sizes`, and the backward's products: ∂W always, ∂x for
+    /// every layer but the first when the input needs no gradient.
+    fn dense_stack_flops(rows: u64, sizes: &[u64], input_tracks: bool) -> u64 {
+        sizes
+            .windows(2)
+            .enumerate()
+            .map(|(i, w)| {
+                let one = 2 * rows * w[0] * w[1];
+                one * if i == 0 && !input_tracks { 2 } else { 3 }
+            })
+            .sum()
+    }
+
+    #[test]
+    fn the_update_flop_count_matches_a_hand_count() {
+        let minibatches = 5 * 4;
+        let rows = 96u64;
+        // Actor and critic: obs 48 → 512 → 256 → 128 → (12 | 1); the observations need no gradient.
+        let critic = dense_stack_flops(rows, &[48, 512, 256, 128, 1], false);
+        let (mut t, ro) = robotics_update(methods::Architecture::Mlp, 1);
+        t.update(&ro).unwrap();
+        let actor = dense_stack_flops(rows, &[48, 512, 256, 128, 12], false);
+        assert_eq!(t.last_update_flops, minibatches * (actor + critic), "vanilla");
+
+        // LipsNet-L (velocity): extractor 48 → 64 → 64 (tanh), f 64 → 512 → 256 → 12 (ELU), K 64 → 32 → 1,
+        // and J_f's two stacked products (96·12 rows), each with both operands' gradients.
+        let (mut t, ro) = robotics_update(methods::Architecture::Lipsnet, 1);
+        t.update(&ro).unwrap();
+        let extractor = dense_stack_flops(rows, &[48, 64, 64], false);
+        let f = dense_stack_flops(rows, &[64, 512, 256, 12], true);
+        let k = dense_stack_flops(rows, &[64, 32, 1], true);
+        let jacobian = 3 * 2 * (rows * 12) * (256 * 512 + 512 * 64);
+        // forward(): latent, f with J_f, K; aux_loss(): latent and K again.
+        let lipsnet = 2 * extractor + f + jacobian + 2 * k;
+        assert_eq!(t.last_update_flops, minibatches * (lipsnet + critic), "lipsnet");
     }
 }
