@@ -140,40 +140,53 @@ fn scale_by_derivative<T: Real>(act: Activation, g: &mut [T], y: &[T]) {
 /// Element-wise passes split into chunks of this many values on the matrix threads.
 const ELEMENTWISE_CHUNK: usize = 1 << 15;
 
-/// `f(chunk of v, matching chunk of w)` over the whole of `v`, on this thread's matrix threads
-/// when there is enough work, each chunk compiled for AVX2 where the CPU has it. Both are the
-/// same arithmetic element by element (no fused multiply-add), so the bits do not change.
-fn elementwise<T: Real>(v: &mut [T], w: &[T], f: impl Fn(&mut [T], &[T]) + Sync) {
-    let run = |v: &mut [T], w: &[T]| with_avx2(|| f(v, w));
+/// An element-wise pass of the layer.
+#[derive(Clone, Copy)]
+enum Pass {
+    /// v ← φ(v).
+    Activate(Activation),
+    /// v ← v·φ'(z), φ' from the outputs w.
+    ScaleByDerivative(Activation),
+}
+
+#[inline(always)]
+fn run_pass<T: Real>(pass: Pass, v: &mut [T], w: &[T]) {
+    match pass {
+        Pass::Activate(act) => activate(act, v),
+        Pass::ScaleByDerivative(act) => scale_by_derivative(act, v, w),
+    }
+}
+
+/// [`run_pass`] compiled for AVX2 (twice SSE2's vector width; the loops inline into it).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_pass_avx2<T: Real>(pass: Pass, v: &mut [T], w: &[T]) {
+    run_pass(pass, v, w)
+}
+
+/// `pass` over the whole of `v` (with the matching values of `w`, if any), on this thread's
+/// matrix threads when there is enough work, in AVX2 where the CPU has it. Both are the same
+/// arithmetic element by element (no fused multiply-add), so the bits do not change.
+fn elementwise<T: Real>(pass: Pass, v: &mut [T], w: &[T]) {
+    let run = |v: &mut [T], w: &[T]| {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { run_pass_avx2(pass, v, w) };
+        }
+        run_pass(pass, v, w)
+    };
     if MATRIX_THREADS.with(Cell::get) == 1 || v.len() < 2 * ELEMENTWISE_CHUNK {
         return run(v, w);
     }
-    let w_chunks =
+    let w_chunk =
         |i: usize| if w.is_empty() { w } else { &w[i * ELEMENTWISE_CHUNK..((i + 1) * ELEMENTWISE_CHUNK).min(w.len())] };
     rayon::scope(|scope| {
         for (i, chunk) in v.chunks_mut(ELEMENTWISE_CHUNK).enumerate() {
-            let (run, other) = (&run, w_chunks(i));
+            let (run, other) = (&run, w_chunk(i));
             scope.spawn(move |_| run(chunk, other));
         }
     });
-}
-
-/// `f()` in a function compiled for AVX2 when the CPU has it (twice SSE2's vector width for the
-/// element-wise loops, which inline into it).
-#[inline(always)]
-fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2")]
-        fn avx2<R>(f: impl FnOnce() -> R) -> R {
-            f()
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { avx2(f) };
-        }
-    }
-    f()
 }
 
 /// φ'(z) from y = φ(z), without branches (ELU: 1 above 0, y + 1 = eᶻ below).
@@ -424,7 +437,7 @@ fn forward<T: Real + candle_core::WithDType>(
     let w_t = View { ptr: w.as_ptr(), rs: 1, cs: inp as isize };
     gemm_into(&mut y, (b, out, inp), x_view, w_t, true);
     if let Some(act) = act {
-        elementwise(&mut y, &[], |v, _| activate(act, v));
+        elementwise(Pass::Activate(act), &mut y, &[]);
     }
     Ok((y, Shape::from((b, out))))
 }
@@ -515,7 +528,7 @@ fn act_grad<T: Real + candle_core::WithDType>(
 ) -> Result<Vec<T>> {
     let (g, y) = (slice::<T>(s1, l1, "∂y")?, slice::<T>(s2, l2, "y")?);
     let mut out = g.to_vec();
-    elementwise(&mut out, y, |g, y| scale_by_derivative(act, g, y));
+    elementwise(Pass::ScaleByDerivative(act), &mut out, y);
     Ok(out)
 }
 

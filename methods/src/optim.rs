@@ -5,7 +5,7 @@
 //! less than the ~10 small candle ops per variable a tensor formulation needs, and it keeps
 //! the moments as plain data a checkpoint can carry (candle-nn's AdamW keeps them private).
 
-use candle_core::{Result, Tensor, Var, backprop::GradStore};
+use candle_core::{Result, Var, backprop::GradStore};
 
 pub struct Adam {
     vars: Vec<Var>,
@@ -48,15 +48,16 @@ impl Adam {
         let (b1, b2, eps) = (self.beta1 as f32, self.beta2 as f32, self.eps as f32);
         for (i, g) in g.iter().enumerate() {
             let Some(g) = g else { continue };
-            let var = &self.vars[i];
-            let mut theta: Vec<f32> = var.as_tensor().detach().flatten_all()?.to_vec1()?;
-            for (((p, gi), m), v) in theta.iter_mut().zip(g).zip(&mut self.m[i]).zip(&mut self.v[i]) {
-                let gi = gi * scale;
-                *m = b1 * *m + (1.0 - b1) * gi;
-                *v = b2 * *v + (1.0 - b2) * gi * gi;
-                *p -= step_size * *m / (v.sqrt() / bias2_sqrt + eps);
-            }
-            var.set(&Tensor::from_vec(theta, var.shape(), var.device())?)?;
+            let step = AdamStep {
+                grad: g,
+                moments: std::cell::RefCell::new((&mut self.m[i], &mut self.v[i])),
+                scale,
+                betas: (b1, b2),
+                step_size,
+                bias2_sqrt,
+                eps,
+            };
+            self.vars[i].as_tensor().inplace_op1(&step)?;
         }
         Ok(norm)
     }
@@ -84,7 +85,7 @@ impl Adam {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use candle_core::Device;
+    use candle_core::{Device, Tensor};
 
     #[test]
     fn adam_moves_each_coordinate_by_lr_while_the_gradient_sign_holds() {
@@ -113,5 +114,39 @@ mod tests {
         assert!((got[0] - want[0] as f32).abs() < 1e-6 && (got[1] - want[1] as f32).abs() < 1e-6, "{got:?}");
         let (m, _) = opt.moments();
         assert!((m[0][0] - 0.06).abs() < 1e-7, "moments hold the clipped gradient");
+    }
+}
+
+/// One Adam update of a variable's values in place (no copy of the parameters out and back).
+struct AdamStep<'a> {
+    grad: &'a [f32],
+    moments: std::cell::RefCell<(&'a mut Vec<f32>, &'a mut Vec<f32>)>,
+    scale: f32,
+    betas: (f32, f32),
+    step_size: f32,
+    bias2_sqrt: f32,
+    eps: f32,
+}
+
+impl candle_core::InplaceOp1 for AdamStep<'_> {
+    fn name(&self) -> &'static str {
+        "adam-step"
+    }
+
+    fn cpu_fwd(&self, storage: &mut candle_core::CpuStorage, layout: &candle_core::Layout) -> Result<()> {
+        let candle_core::CpuStorage::F32(data) = storage else { candle_core::bail!("Adam updates f32 variables only") };
+        let Some((start, end)) = layout.contiguous_offsets() else {
+            candle_core::bail!("Adam: a variable is not contiguous")
+        };
+        let theta = &mut data[start..end];
+        let (m, v) = &mut *self.moments.borrow_mut();
+        let (b1, b2) = self.betas;
+        for (((p, gi), m), v) in theta.iter_mut().zip(self.grad).zip(m.iter_mut()).zip(v.iter_mut()) {
+            let gi = gi * self.scale;
+            *m = b1 * *m + (1.0 - b1) * gi;
+            *v = b2 * *v + (1.0 - b2) * gi * gi;
+            *p -= self.step_size * *m / (v.sqrt() / self.bias2_sqrt + self.eps);
+        }
+        Ok(())
     }
 }
