@@ -273,6 +273,7 @@ fn real_main() -> Result<()> {
         // SAFETY: single-threaded at this point.
         unsafe { std::env::set_var(var, "1") };
     }
+    keep_large_buffers_in_the_heap();
     match Cli::parse().command {
         Command::Train { resume: Some(dir), inspect, .. } => {
             if inspect.rerun || inspect.rrd.is_some() {
@@ -504,6 +505,21 @@ fn set_convention(ins: &mut Inspector, convention: Convention) {
 #[cfg(not(feature = "rerun"))]
 fn set_convention(ins: &mut Inspector, _: Convention) {
     match *ins {}
+}
+
+/// Every op of the learner allocates its output, and LipsNet's Jacobian products are tens of
+/// MB each. glibc serves such sizes with a fresh mmap, or trims them off the heap when freed, so
+/// each one came back as page faults: 4 s of system time in 6 s of a LipsNet update. Serving
+/// them from the heap and keeping the freed memory there for the next update cut that to 0.5 s
+/// (the peak RSS stays that of one update).
+fn keep_large_buffers_in_the_heap() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; called before any thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+        libc::mallopt(libc::M_TOP_PAD, 64 << 20);
+    }
 }
 
 fn open_inspector(args: &InspectArgs, app: &str) -> Result<Option<Inspector>> {
