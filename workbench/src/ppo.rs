@@ -70,11 +70,12 @@ pub struct PpoConfig {
     /// the update sees frozen statistics — and CAPS's σ and L2C2's ε then act in normalised
     /// units, not the task's. Evaluation applies the saved statistics without updating them.
     pub obs_norm: bool,
-    /// Threads of the update (the learner): its large matrix products are split into this many
-    /// blocks on a pool of its own (`methods::dense::with_matrix_threads`); the rollout keeps
-    /// the env pool. A product's blocks are computed as they would be whole, so the numbers
-    /// depend on the seed alone, not on this count (`ppo::tests::learner_threads_change_no_bit`).
-    /// 1 (default) suits the 64-wide Gymnasium nets, whose products are too small to split.
+    /// Threads of the update (the learner), a pool of its own: its large matrix products and
+    /// element-wise passes are cut into fixed blocks that the threads share
+    /// (`methods::dense::with_matrix_threads`); the rollout keeps the env pool. The blocks do
+    /// not depend on this count, so neither do the numbers
+    /// (`ppo::tests::learner_threads_change_no_bit`). 1 (default) suits the 64-wide Gymnasium
+    /// nets, whose products are too small to cut.
     pub learner_threads: usize,
     /// Critic hidden layers (SB3 MlpPolicy `net_arch` vf=[64, 64]). The actor's shape belongs
     /// to its architecture (`params.mlp`, `params.lipsnet`, ...).
