@@ -205,8 +205,9 @@ fn derivative_from_output<T: Real>(act: Activation, y: T) -> T {
 }
 
 thread_local! {
-    /// How many tasks of the current rayon pool this thread splits a large product into (see
-    /// [`with_matrix_threads`]); 1 on every thread that did not ask, rollout workers included.
+    /// Whether this thread hands the blocks of its large products (and element-wise passes) to
+    /// the current rayon pool: more than 1 inside [`with_matrix_threads`], 1 (in sequence) on
+    /// every other thread, rollout workers included.
     static MATRIX_THREADS: Cell<usize> = const { Cell::new(1) };
 }
 
@@ -218,8 +219,9 @@ const SPLIT_MIN_MACS: usize = 1 << 20;
 /// dimension follows the shape it is given, and its own threading would change that shape.
 const SPLIT_BLOCK: usize = 192;
 
-/// Run `f` with this thread's large matrix products spread over `threads` tasks of the current
-/// rayon pool, block by block ([`SPLIT_BLOCK`]): the learner's way to use every core.
+/// Run `f` with this thread's large matrix products spread block by block ([`SPLIT_BLOCK`])
+/// over the current rayon pool when `threads` > 1: the learner's way to use every core. The
+/// blocks, and so the numbers, are the same for any `threads`.
 pub fn with_matrix_threads<R>(threads: usize, f: impl FnOnce() -> R) -> R {
     struct Restore(usize);
     impl Drop for Restore {
@@ -252,7 +254,7 @@ impl<T> View<T> {
     }
 }
 
-/// The destination of one block: row-major rows of `stride` elements.
+/// Where one block of a product's row-major destination starts.
 #[derive(Clone, Copy)]
 struct DstPtr<T>(*mut T);
 // SAFETY: the blocks of one product write disjoint elements.
