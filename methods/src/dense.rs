@@ -35,7 +35,7 @@ pub fn dense(x: &Tensor, weight: &Tensor, bias: &Tensor, act: Option<Activation>
 }
 
 /// Element types the layer runs in: f32 (training) and f64 (the finite-difference tests).
-trait Real:
+pub(crate) trait Real:
     Copy
     + Send
     + Sync
@@ -219,6 +219,11 @@ const SPLIT_MIN_MACS: usize = 1 << 20;
 /// dimension follows the shape it is given, and its own threading would change that shape.
 const SPLIT_BLOCK: usize = 192;
 
+/// This thread's matrix-thread count (1 outside [`with_matrix_threads`]).
+pub(crate) fn matrix_threads() -> usize {
+    MATRIX_THREADS.with(Cell::get)
+}
+
 /// Run `f` with this thread's large matrix products spread block by block ([`SPLIT_BLOCK`])
 /// over the current rayon pool when `threads` > 1: the learner's way to use every core. The
 /// blocks, and so the numbers, are the same for any `threads`.
@@ -235,10 +240,10 @@ pub fn with_matrix_threads<R>(threads: usize, f: impl FnOnce() -> R) -> R {
 
 /// A strided read-only matrix: element (i, j) at `ptr + i·rs + j·cs`.
 #[derive(Clone, Copy)]
-struct View<T> {
-    ptr: *const T,
-    rs: isize,
-    cs: isize,
+pub(crate) struct View<T> {
+    pub(crate) ptr: *const T,
+    pub(crate) rs: isize,
+    pub(crate) cs: isize,
 }
 
 // SAFETY: a View only reads, and the buffers it points into outlive every task that uses it
@@ -285,7 +290,13 @@ impl<T: candle_core::WithDType> View<T> {
 }
 
 /// `dst (m, n, row-major) = [dst +] lhs (m, k) · rhs (k, n)`, counted in [`MATMUL_FLOPS`].
-fn gemm_into<T: Real>(dst: &mut [T], (m, n, k): (usize, usize, usize), lhs: View<T>, rhs: View<T>, accumulate: bool) {
+pub(crate) fn gemm_into<T: Real>(
+    dst: &mut [T],
+    (m, n, k): (usize, usize, usize),
+    lhs: View<T>,
+    rhs: View<T>,
+    accumulate: bool,
+) {
     assert_eq!(dst.len(), m * n, "gemm_into: destination size");
     if m == 0 || n == 0 {
         return;
@@ -413,7 +424,7 @@ struct Dense {
     act: Option<Activation>,
 }
 
-fn slice<'a, T: candle_core::WithDType>(s: &'a CpuStorage, l: &Layout, name: &str) -> Result<&'a [T]> {
+pub(crate) fn slice<'a, T: candle_core::WithDType>(s: &'a CpuStorage, l: &Layout, name: &str) -> Result<&'a [T]> {
     let Some((start, end)) = l.contiguous_offsets() else { bail!("dense: {name} must be contiguous") };
     Ok(&s.as_slice::<T>()?[start..end])
 }

@@ -11,6 +11,7 @@ pub mod dense;
 pub mod fast_tanh;
 pub mod frozen;
 pub mod init;
+pub mod jacobian;
 pub mod l2c2;
 pub mod lipsnet;
 pub mod liu_lipschitz;

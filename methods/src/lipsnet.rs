@@ -236,14 +236,25 @@ impl LipsNet {
         Ok((f, g.contiguous()?))
     }
 
+    /// f(x), (B, out), and sqrt(‖J_f(x)‖_F² + [`NORM_TINY`]), (B, 1), the norm from the one op
+    /// of [`crate::jacobian`]: the training path. [`LipsNet::jacobian`] is its reference.
+    fn f_and_norm(&self, x: &Tensor) -> Result<(Tensor, Tensor)> {
+        let mut h = x.clone();
+        let mut zs = Vec::with_capacity(self.f_hidden.len());
+        for layer in &self.f_hidden {
+            let z = layer.forward(&h)?;
+            h = self.f_act.forward(&z)?;
+            zs.push(z);
+        }
+        let f = self.f_out.forward(&h)?;
+        let weights: Vec<Tensor> =
+            self.f_hidden.iter().chain([&self.f_out]).map(|l| l.weight.as_tensor().clone()).collect();
+        Ok((f, crate::jacobian::frobenius_norm(&zs, &weights, self.f_act, NORM_TINY)?))
+    }
+
     /// The unnormalised f(x), (B, out), of f's input x (the latent, see [`LipsNet::latent`]).
     pub fn f_value(&self, x: &Tensor) -> Result<Tensor> {
         self.f_out.forward(&apply_hidden(&self.f_hidden, self.f_act, x)?)
-    }
-
-    /// sqrt(Σ J² + tiny) per sample, (B, 1).
-    fn frobenius(j: &Tensor) -> Result<Tensor> {
-        (j.sqr()?.sum((1, 2))? + NORM_TINY)?.sqrt()?.unsqueeze(1)
     }
 
     /// The Jacobian ∂f/∂x per sample, shape (B, out, in) (f, not the normalised output), x = f's
@@ -261,8 +272,8 @@ impl LipsNet {
     /// (B, out). `train` changes nothing here.
     pub fn forward(&self, obs: &Tensor, _train: bool) -> Result<Tensor> {
         let x = &self.latent(obs)?;
-        let (f, j) = self.f_and_jacobian(x)?;
-        let denom = (Self::frobenius(&j)? + self.eps)?;
+        let (f, norm) = self.f_and_norm(x)?;
+        let denom = (norm + self.eps)?;
         self.k_value(x)?.broadcast_mul(&f)?.broadcast_div(&denom)
     }
 
@@ -288,8 +299,8 @@ impl LipsNet {
     pub fn stats(&self, obs: &Tensor) -> Result<Vec<(&'static str, f64)>> {
         let x = &self.latent(obs)?;
         let k = self.k_value(x)?.mean_all()?.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?;
-        let (_, j) = self.f_and_jacobian(x)?;
-        let jn = Self::frobenius(&j)?.mean_all()?.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?;
+        let (_, norm) = self.f_and_norm(x)?;
+        let jn = norm.mean_all()?.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?;
         Ok(vec![("lipsnet_k_mean", k), ("lipsnet_jacobian_norm_mean", jn)])
     }
 }
@@ -370,10 +381,10 @@ mod tests {
         v.set(&Tensor::from_vec(data, v.shape(), &Device::Cpu).unwrap()).unwrap();
     }
 
-    /// max |a − b| / max |b|.
+    /// max |a − b| / max |b| (the plain max |a − b| when b is all zero).
     fn rel_err(a: &[f64], b: &[f64]) -> f64 {
         let scale = b.iter().fold(0f64, |m, v| m.max(v.abs()));
-        a.iter().zip(b).fold(0f64, |m, (x, y)| m.max((x - y).abs())) / scale
+        a.iter().zip(b).fold(0f64, |m, (x, y)| m.max((x - y).abs())) / if scale > 0.0 { scale } else { 1.0 }
     }
 
     fn check_jacobian(act: Activation) {
@@ -421,6 +432,101 @@ mod tests {
     #[test]
     fn jacobian_matches_finite_differences_relu() {
         check_jacobian(Activation::Relu);
+    }
+
+    /// sqrt(Σ J² + tiny) per sample, (B, 1), from candle ops on the (B, out, in) Jacobian: the
+    /// implementation before [`crate::jacobian`], kept as its reference.
+    fn reference_norm(net: &LipsNet, x: &Tensor) -> Tensor {
+        (net.jacobian(x).unwrap().sqr().unwrap().sum((1, 2)).unwrap() + NORM_TINY).unwrap().sqrt().unwrap()
+    }
+
+    /// Σ_b c_b·N_b with fixed weights c_b = 1 + b/4, so every sample's gradient differs.
+    fn weighted_norms(norm: &Tensor) -> Tensor {
+        let b = norm.dim(0).unwrap();
+        let c: Vec<f64> = (0..b).map(|i| 1.0 + i as f64 / 4.0).collect();
+        let c = Tensor::from_vec(c, b, &Device::Cpu).unwrap().to_dtype(norm.dtype()).unwrap();
+        (norm.flatten_all().unwrap() * c).unwrap().sum_all().unwrap()
+    }
+
+    /// The hand-derived op against the candle reference (value, and the gradients w.r.t. x and
+    /// every f parameter) and against central differences, in f64: f of 1, 2 and 3 hidden layers.
+    #[test]
+    fn the_norm_op_matches_the_candle_reference_and_finite_differences() {
+        for act in [Activation::Elu, Activation::Tanh, Activation::Relu] {
+            for f_hidden in [vec![7], vec![7, 6], vec![8, 7, 6]] {
+                let cfg = LipsNetConfig { f_hidden: f_hidden.clone(), ..small_cfg(act) };
+                let (net, x) = build_with(&cfg, 23);
+                let net = to_f64(&net);
+                let xv = Var::from_tensor(&x).unwrap();
+                let op = net.f_and_norm(xv.as_tensor()).unwrap().1;
+                let reference = reference_norm(&net, xv.as_tensor());
+                let e = rel_err(&flat(&op), &flat(&reference));
+                assert!(e < 1e-12, "{act:?} {f_hidden:?}: norm vs the reference, relative error {e}");
+
+                let f_vars: Vec<Var> = net
+                    .f_hidden
+                    .iter()
+                    .chain([&net.f_out])
+                    .flat_map(|l| [l.weight.clone(), l.bias.clone()])
+                    .chain([xv.clone()])
+                    .collect();
+                let g_op = weighted_norms(&op).backward().unwrap();
+                let g_ref = weighted_norms(&reference).backward().unwrap();
+                let value = |net: &LipsNet, x: &Tensor| {
+                    weighted_norms(&net.f_and_norm(x).unwrap().1).to_scalar::<f64>().unwrap()
+                };
+                for (vi, v) in f_vars.iter().enumerate() {
+                    // f_out's bias does not enter J: neither implementation gives it a gradient.
+                    let Some(g) = g_op.get(v).map(flat) else {
+                        assert!(g_ref.get(v).is_none_or(|r| flat(r).iter().all(|r| *r == 0.0)), "{vi}");
+                        continue;
+                    };
+                    // ReLU's φ' is a comparison that candle does not differentiate: no gradient = 0.
+                    let r = g_ref.get(v).map_or(vec![0.0; g.len()], flat);
+                    let e = rel_err(&g, &r);
+                    assert!(e < 1e-10, "{act:?} {f_hidden:?} var {vi}: gradient vs the reference, {e}");
+                    let base = flat(v.as_tensor());
+                    let h = 1e-6;
+                    let fd: Vec<f64> = (0..base.len())
+                        .map(|i| {
+                            set_elem(v, i, base[i] + h);
+                            let p = value(&net, xv.as_tensor());
+                            set_elem(v, i, base[i] - h);
+                            let m = value(&net, xv.as_tensor());
+                            set_elem(v, i, base[i]);
+                            (p - m) / (2.0 * h)
+                        })
+                        .collect();
+                    let e = rel_err(&g, &fd);
+                    assert!(e < 1e-5, "{act:?} {f_hidden:?} var {vi}: gradient vs finite differences, {e}");
+                }
+            }
+        }
+    }
+
+    /// The op's value and gradients are the same bits on 1 thread and on 2 matrix threads, at a
+    /// size where its passes and products split.
+    #[test]
+    fn the_norm_op_gives_the_same_bits_on_two_matrix_threads() {
+        let cfg = LipsNetConfig { f_hidden: vec![192, 96], ..small_cfg(Activation::Elu) };
+        let mut rng = Rng::seed_from_u64(3);
+        let mut ps = ParamStore::new();
+        let net = LipsNet::new(&mut ps, "pi", IN, 12, &cfg, &mut rng).unwrap();
+        let x: Vec<f32> = init::standard_normal(256 * IN, &mut rng);
+        let x = Tensor::from_vec(x, (256, IN), &Device::Cpu).unwrap();
+        let run = || {
+            let norm = net.f_and_norm(&x).unwrap().1;
+            let grads = weighted_norms(&norm).backward().unwrap();
+            let mut all = flat(&norm);
+            for v in ps.vars().iter().filter(|v| grads.get(v).is_some()) {
+                all.extend(flat(grads.get(v).unwrap()));
+            }
+            all
+        };
+        let one = run();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let two = pool.install(|| crate::dense::with_matrix_threads(2, run));
+        assert!(one.len() > 256 && one.iter().zip(&two).all(|(a, b)| a.to_bits() == b.to_bits()));
     }
 
     /// Σ a(x)² plus the K loss: touches f through f and through ‖J‖, and K.

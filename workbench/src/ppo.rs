@@ -1430,15 +1430,18 @@ mod tests {
         // The products of these nets are large enough to be split into blocks (96·512·256
         // multiply-adds), which the threads share; the parameters after two updates must not
         // depend on how many threads computed them.
-        let after = |threads: usize| {
-            let (mut t, ro) = robotics_update(methods::Architecture::Mlp, threads);
-            t.update(&ro).unwrap();
-            t.update(&ro).unwrap();
-            parameter_bits(&t)
-        };
-        let one = after(1);
-        assert_eq!(one, after(2), "2 learner threads changed the parameters");
-        assert_eq!(one, after(3), "3 learner threads changed the parameters");
+        // LipsNet adds the Jacobian-norm op's products and per-sample passes.
+        for arch in [methods::Architecture::Mlp, methods::Architecture::Lipsnet] {
+            let after = |threads: usize| {
+                let (mut t, ro) = robotics_update(arch, threads);
+                t.update(&ro).unwrap();
+                t.update(&ro).unwrap();
+                parameter_bits(&t)
+            };
+            let one = after(1);
+            assert_eq!(one, after(2), "{arch:?}: 2 learner threads changed the parameters");
+            assert_eq!(one, after(3), "{arch:?}: 3 learner threads changed the parameters");
+        }
     }
 
     /// 2·rows·in·out for each layer of `sizes`, and the backward's products: ∂W always, ∂x for
