@@ -1,16 +1,18 @@
 //! Sweeps: methods × tasks × seeds, each cell one isolated training run.
 //!
 //! A sweep directory holds `sweep.toml` (the resolved sweep) and `cells/<task>/<method>/s<seed>/`
-//! run directories. A cell is trained by a child `workbench cell` process into a private
-//! `*.partial-<pid>` folder that is renamed into place only when training and evaluation
-//! are complete, so a cell directory that exists is a finished result. Running a sweep again
-//! skips finished cells and redoes the rest; runs are deterministic per seed, so an
-//! interrupted and resumed sweep gives exactly the numbers of an uninterrupted one.
+//! run directories. A cell is trained by a child `workbench cell` process into
+//! `s<seed>.partial`, which is renamed into place only when training, evaluation and
+//! deployment are complete, so a cell directory that exists is a finished result. Running a
+//! sweep again skips finished cells and resumes the rest from their last checkpoints; runs are
+//! deterministic per seed, so an interrupted and resumed sweep gives exactly the numbers of an
+//! uninterrupted one.
 
 use crate::config::TrainConfig;
 use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
+use sha2::Digest;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -38,6 +40,10 @@ pub struct Sweep {
     /// [`Sweep::points`]), applied after `set`.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub grid: BTreeMap<String, Vec<toml::Value>>,
+    /// `[task_set]`: overrides for one task's cells only, after `set`, e.g.
+    /// `shadow_hand = ["task.goal_rotation=\"z\""]`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub task_set: BTreeMap<String, Vec<String>>,
 }
 
 fn default_eval_episodes() -> usize {
@@ -56,12 +62,20 @@ pub const QUADRUPED_TASKS: [&str; 3] = ["velocity", "handstand", "imitation"];
 /// take about 3 · 250 k · (1/2000 + 1/250) s ≈ 56 min.
 pub const ROBOTICS_QUICK_STEPS: usize = 250_000;
 
+/// `robotics`' tasks and budgets: each the budget at which Vanilla meets the task's acceptance
+/// in `results/<task>/` (velocity 5 M; handstand from the hind legs 2.4 M; imitation and the
+/// hand's `rotate_z` at their committed runs' steps).
+pub const ROBOTICS_BUDGETS: [(&str, usize); 4] =
+    [("velocity", 5_000_000), ("handstand", 2_400_000), ("imitation", 1_413_120), ("shadow_hand", 4_669_440)];
+
 /// Named sweeps. `quick`: Pendulum, the eight methods, two seeds, the paper's 150k steps
 /// (about 5 minutes on 2 cores). `gymnasium`: every Gymnasium-family task (Pendulum, Reacher,
 /// Ant, Lunar), the eight methods, three seeds, the paper's budgets and 100 evaluation
 /// episodes per seed (the protocol of `results/gymnasium/`; a few hours on 2 cores). `robotics_quick`: the quadruped tasks, Vanilla and
 /// LipsNet+L2C2, one seed, [`ROBOTICS_QUICK_STEPS`] each (about an hour on 2 cores), each cell
-/// deployed too. `pareto_quick`: Pendulum, Vanilla and the four regularised methods at five
+/// deployed too. `robotics`: the eight methods on the robot tasks at [`ROBOTICS_BUDGETS`], DR
+/// on, the hand on `rotate_z`, seeds 0 and 1 (every cell of seed 0 runs first), each deployed.
+/// `pareto_quick`: Pendulum, Vanilla and the four regularised methods at five
 /// weights each (`[grid]`, [`pareto_quick_grid`]), two seeds, 150k steps: the Pareto fronts of
 /// `report`. `paper`: every registered task at the paper's budgets, 9 seeds.
 pub fn preset(name: &str) -> Result<Sweep> {
@@ -75,6 +89,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             eval_episodes: 20,
             set: Vec::new(),
             grid: BTreeMap::new(),
+            task_set: BTreeMap::new(),
         }),
         "gymnasium" => Ok(Sweep {
             methods,
@@ -84,6 +99,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             eval_episodes: 100,
             set: Vec::new(),
             grid: BTreeMap::new(),
+            task_set: BTreeMap::new(),
         }),
         "robotics_quick" => Ok(Sweep {
             methods: vec!["vanilla".into(), "lipsnet_l2c2".into()],
@@ -93,6 +109,20 @@ pub fn preset(name: &str) -> Result<Sweep> {
             eval_episodes: 20,
             set: Vec::new(),
             grid: BTreeMap::new(),
+            task_set: BTreeMap::new(),
+        }),
+        "robotics" => Ok(Sweep {
+            methods,
+            tasks: ROBOTICS_BUDGETS.iter().map(|(t, _)| t.to_string()).collect(),
+            seeds: vec![0, 1],
+            budgets: ROBOTICS_BUDGETS.iter().map(|(t, n)| (t.to_string(), *n)).collect(),
+            eval_episodes: 20,
+            set: Vec::new(),
+            grid: BTreeMap::new(),
+            task_set: BTreeMap::from([(
+                "shadow_hand".to_string(),
+                vec!["task.goal_rotation=\"z\"".to_string(), "task.goal_range=0.25".to_string()],
+            )]),
         }),
         "pareto_quick" => Ok(Sweep {
             methods: ["vanilla", "caps", "l2c2", "lipsnet_caps", "lipsnet_l2c2"].map(String::from).to_vec(),
@@ -102,6 +132,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             eval_episodes: 20,
             set: Vec::new(),
             grid: pareto_quick_grid(),
+            task_set: BTreeMap::new(),
         }),
         "paper" => Ok(Sweep {
             methods,
@@ -112,9 +143,12 @@ pub fn preset(name: &str) -> Result<Sweep> {
             eval_episodes: 1000,
             set: Vec::new(),
             grid: BTreeMap::new(),
+            task_set: BTreeMap::new(),
         }),
         other => {
-            bail!("unknown sweep preset '{other}'; presets: quick, gymnasium, robotics_quick, pareto_quick, paper")
+            bail!(
+                "unknown sweep preset '{other}'; presets: quick, gymnasium, robotics_quick, robotics, pareto_quick, paper"
+            )
         }
     }
 }
@@ -233,6 +267,11 @@ impl Sweep {
                 bail!("{here}: the budget of '{task}' is 0; give a positive number of steps");
             }
         }
+        for task in self.task_set.keys() {
+            if !self.tasks.contains(task) {
+                bail!("{}: task_set for '{task}', which is not in `tasks`", at(&format!("key:{task}")));
+            }
+        }
         if self.eval_episodes == 0 {
             bail!("{}: eval_episodes must be at least 1", at("key:eval_episodes"));
         }
@@ -328,6 +367,7 @@ impl Sweep {
             format!("eval_episodes={}", self.eval_episodes),
         ];
         overrides.extend(self.set.iter().cloned());
+        overrides.extend(self.task_set.get(&cell.task).into_iter().flatten().cloned());
         overrides.extend(cell.point.iter().map(|(k, v)| format!("{k}={v}")));
         TrainConfig::resolve(None, &overrides)
     }
@@ -360,7 +400,10 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
     record_sweep(sweep, dir)?;
     let cells = sweep.cells();
     remove_stale_partials(&cells, dir);
-    let (done, todo): (Vec<Cell>, Vec<Cell>) = cells.into_iter().partition(|c| is_complete(&c.dir(dir)));
+    let (done, mut todo): (Vec<Cell>, Vec<Cell>) = cells.into_iter().partition(|c| is_complete(&c.dir(dir)));
+    // Every cell of the first seed before any of the next: an unfinished sweep then has whole
+    // seeds of the table.
+    todo.sort_by_key(|c| c.seed);
     let multi = if show_progress {
         MultiProgress::new()
     } else {
@@ -407,24 +450,34 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
     Ok(outcome.into_inner().expect("outcome"))
 }
 
-/// Delete `*.partial-<pid>` folders of cell processes that no longer run (killed sweeps).
+/// Delete what killed sweeps left for processes that no longer run: the `s<seed>.config-<pid>.toml`
+/// that a `bench` hands its cell process, and the `*.partial-<pid>` folders of earlier versions
+/// (today's `*.partial` folders are kept: they resume).
 fn remove_stale_partials(cells: &[Cell], dir: &Path) {
     let parents: BTreeSet<PathBuf> = cells.iter().filter_map(|c| c.dir(dir).parent().map(Path::to_path_buf)).collect();
+    let owner = |name: &str| -> Option<u32> {
+        let (_, tail) = name.rsplit_once(".partial-").or_else(|| name.rsplit_once(".config-"))?;
+        tail.strip_suffix(".toml").unwrap_or(tail).parse().ok()
+    };
     for parent in parents {
         let Ok(entries) = std::fs::read_dir(&parent) else { continue };
         for e in entries.filter_map(|e| e.ok()) {
             let name = e.file_name().to_string_lossy().into_owned();
-            let Some(pid) = name.rsplit_once(".partial-").and_then(|(_, p)| p.parse::<u32>().ok()) else { continue };
+            let Some(pid) = owner(&name) else { continue };
             if !Path::new(&format!("/proc/{pid}")).exists() {
-                let _ = std::fs::remove_dir_all(e.path());
+                let path = e.path();
+                let _ = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
             }
         }
     }
 }
 
-/// A cell directory that exists holds a finished run (it is renamed into place at the end).
+/// A cell directory that exists holds a finished run (it is renamed into place at the end):
+/// its evaluation, and its weights or their hash (a results folder in git keeps the hash and
+/// leaves most weights out).
 pub fn is_complete(cell_dir: &Path) -> bool {
-    cell_dir.join(crate::run::EVAL).is_file() && cell_dir.join(crate::run::MODEL).is_file()
+    cell_dir.join(crate::run::EVAL).is_file()
+        && (cell_dir.join(crate::run::MODEL).is_file() || cell_dir.join(crate::run::MODEL_SHA256).is_file())
 }
 
 /// Train one cell in a child process; returns a one-line summary.
@@ -467,16 +520,40 @@ fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path, cores: usize) ->
     ))
 }
 
-/// The child side: train `cfg` into a private folder beside `final_dir`, then rename it into
-/// place. A cell finished meanwhile by another process is left as it is.
+/// The child side: train `cfg` into `<cell>.partial` beside `final_dir`, then rename it into
+/// place. An interrupted cell resumes there from its last checkpoint when its config is the
+/// same (runs are deterministic, so it ends bitwise as an uninterrupted one); otherwise it
+/// starts over. A lock on `<cell>.lock` keeps two processes (local workers, Slurm tasks) off
+/// one cell; the kernel releases it when its holder dies. A cell finished meanwhile by
+/// another process is left as it is.
 pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
     if is_complete(final_dir) {
         return Ok(());
     }
     let name = final_dir.file_name().and_then(|n| n.to_str()).context("cell directory name")?;
-    let partial = final_dir.with_file_name(format!("{name}.partial-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&partial);
-    crate::run::train(cfg, &partial, false)?;
+    let lock_path = final_dir.with_file_name(format!("{name}.lock"));
+    let Some(lock) = CellLock::try_acquire(&lock_path)? else {
+        bail!(
+            "{} is being trained by another process (it holds {}); run the sweep again once that one has finished",
+            final_dir.display(),
+            lock_path.display()
+        );
+    };
+    if is_complete(final_dir) {
+        return Ok(());
+    }
+    let partial = final_dir.with_file_name(format!("{name}.partial"));
+    let same_config = std::fs::read_to_string(partial.join(crate::run::CONFIG)).is_ok_and(|text| text == cfg.to_toml());
+    if !same_config && partial.exists() {
+        std::fs::remove_dir_all(&partial).with_context(|| format!("cannot clear {}", partial.display()))?;
+    }
+    if !is_complete(&partial) {
+        if same_config {
+            crate::run::resume(&partial, false)?;
+        } else {
+            crate::run::train(cfg, &partial, false)?;
+        }
+    }
     // Robot cells are deployed on the held-out dynamics too, for the report's deployment table.
     if tasks::registry::info(&cfg.task.name)?.family != "gymnasium" {
         let loaded = crate::run::load(&partial)?;
@@ -486,14 +563,44 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
             serde_json::to_string_pretty(&summary)?.as_bytes(),
         )?;
     }
+    let weights = std::fs::read(partial.join(crate::run::MODEL))?;
+    let hash: String = sha2::Sha256::digest(&weights).iter().map(|b| format!("{b:02x}")).collect();
+    crate::run::write_atomic(
+        &partial.join(crate::run::MODEL_SHA256),
+        format!("{hash}  {}\n", crate::run::MODEL).as_bytes(),
+    )?;
     if final_dir.exists() && !is_complete(final_dir) {
         std::fs::remove_dir_all(final_dir)?;
     }
-    match std::fs::rename(&partial, final_dir) {
-        Ok(()) => Ok(()),
-        // Another process completed the same deterministic cell first.
-        Err(_) if is_complete(final_dir) => Ok(std::fs::remove_dir_all(&partial)?),
-        Err(e) => Err(e).with_context(|| format!("cannot move {} into place", partial.display())),
+    std::fs::rename(&partial, final_dir).with_context(|| format!("cannot move {} into place", partial.display()))?;
+    // Whoever takes the lock next finds the cell complete, so the file can go.
+    let _ = std::fs::remove_file(&lock_path);
+    drop(lock);
+    Ok(())
+}
+
+/// An exclusive `flock` on a cell's lock file, held while the value lives.
+struct CellLock(#[allow(dead_code)] std::fs::File);
+
+impl CellLock {
+    /// The lock, or `None` if another process holds it.
+    fn try_acquire(path: &Path) -> Result<Option<Self>> {
+        use std::os::fd::AsRawFd;
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(path)
+            .with_context(|| format!("cannot open the cell lock {}", path.display()))?;
+        // SAFETY: flock on a descriptor this function owns.
+        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } == 0 {
+            return Ok(Some(Self(file)));
+        }
+        let err = std::io::Error::last_os_error();
+        if err.raw_os_error() == Some(libc::EWOULDBLOCK) {
+            return Ok(None);
+        }
+        Err(err).with_context(|| format!("cannot lock {}", path.display()))
     }
 }
 
@@ -716,5 +823,37 @@ mod tests {
             (p.budget("velocity"), p.budget("handstand"), p.budget("imitation")),
             (300_000_000, 150_000_000, 150_000_000)
         );
+    }
+
+    #[test]
+    fn the_robotics_preset_is_the_eight_methods_on_the_robots_with_the_hand_on_rotate_z() {
+        let r = preset("robotics").unwrap();
+        r.validate(&|_| "robotics".into()).unwrap();
+        assert_eq!(r.methods, PAPER_METHODS.map(String::from).to_vec());
+        assert_eq!(r.tasks, ["velocity", "handstand", "imitation", "shadow_hand"].map(String::from).to_vec());
+        assert_eq!(r.cells().len(), 8 * 4 * 2);
+        assert_eq!((r.budget("velocity"), r.budget("handstand")), (5_000_000, 2_400_000));
+        let config = |task: &str| {
+            let cell = r.cells().into_iter().find(|c| c.task == task).unwrap();
+            r.cell_config(&cell).unwrap()
+        };
+        let hand = config("shadow_hand");
+        assert_eq!(hand.task.options.get("goal_rotation").and_then(|v| v.as_str()), Some("z"));
+        assert_eq!(hand.task.options.get("goal_range").and_then(|v| v.as_float()), Some(0.25));
+        // The hand's overrides reach no other task, and DR is on everywhere.
+        assert!(config("velocity").task.options.get("goal_rotation").is_none());
+        for task in &r.tasks {
+            assert_ne!(config(task).task.options.get("domain_randomization").and_then(|v| v.as_bool()), Some(false));
+        }
+        // The sweep file committed beside the robot table is this preset.
+        let text = include_str!("../../results/robotics/robotics.toml");
+        assert_eq!(toml::from_str::<Sweep>(text).unwrap(), r);
+    }
+
+    #[test]
+    fn task_set_for_a_task_outside_the_sweep_is_refused() {
+        let e =
+            err("methods = [\"vanilla\"]\ntasks = [\"pendulum\"]\nseeds = [0]\n[task_set]\nreacher = [\"seed=1\"]\n");
+        assert!(e.contains("task_set for 'reacher'") && e.contains("line 5"), "{e}");
     }
 }

@@ -18,6 +18,8 @@ use std::path::{Path, PathBuf};
 pub const CONFIG: &str = "config.toml";
 pub const METRICS: &str = "metrics.csv";
 pub const MODEL: &str = "model.safetensors";
+/// `sha256sum`'s line for [`MODEL`], written when a sweep cell finishes.
+pub const MODEL_SHA256: &str = "model.sha256";
 pub const EVAL: &str = "eval.json";
 /// `workbench deploy`'s summary (held-out dynamics), when it has been run.
 pub const DEPLOY: &str = "deploy.json";

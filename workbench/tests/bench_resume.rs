@@ -101,3 +101,77 @@ fn kill_minus_nine_then_resume_gives_the_uninterrupted_numbers() {
         }
     }
 }
+
+const ONE_CELL: &str = r#"
+methods = ["vanilla"]
+tasks = ["pendulum"]
+seeds = [0]
+eval_episodes = 4
+set = ["ppo.n_steps=256", "checkpoint_every=2"]
+[budgets]
+pendulum = 30720
+"#;
+
+#[test]
+fn a_cell_killed_mid_training_resumes_from_its_checkpoint_bitwise() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep.toml");
+    std::fs::write(&sweep, ONE_CELL).unwrap();
+    let straight = tmp.path().join("straight");
+    assert!(bench(&sweep, &straight).status().unwrap().success());
+
+    let killed = tmp.path().join("killed");
+    let partial = killed.join("cells/pendulum/vanilla/s0.partial");
+    let mut child = bench(&sweep, &killed).process_group(0).spawn().unwrap();
+    let start = Instant::now();
+    while !partial.join("checkpoint/state.json").exists() {
+        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint was written");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    Command::new("kill").args(["-9", "--", &format!("-{}", child.id())]).status().unwrap();
+    let _ = child.wait();
+    let cell = killed.join("cells/pendulum/vanilla/s0");
+    assert!(!cell.exists(), "the kill must land before the cell finishes");
+    assert!(partial.join("checkpoint").is_dir() || partial.join("checkpoint.old").is_dir(), "no checkpoint kept");
+
+    assert!(bench(&sweep, &killed).status().unwrap().success(), "resume");
+    let log = std::fs::read_to_string(killed.join("logs/pendulum__vanilla__s0.log")).unwrap();
+    assert!(log.contains("resuming"), "the cell started over instead of resuming: {log}");
+    let cell_file = |d: &Path, file: &str| std::fs::read(d.join("cells/pendulum/vanilla/s0").join(file)).unwrap();
+    for file in ["model.safetensors", "model.sha256", "eval.json", "config.toml"] {
+        assert!(cell_file(&killed, file) == cell_file(&straight, file), "{file} differs from the uninterrupted cell's");
+    }
+    // metrics.csv row by row, but for `fps` (wall clock): every iteration once, the same numbers.
+    let rows = |d: &Path| -> Vec<Vec<String>> {
+        let text = String::from_utf8(cell_file(d, "metrics.csv")).unwrap();
+        let mut lines = text.lines().map(|l| l.split(',').map(String::from).collect::<Vec<_>>());
+        let header = lines.next().unwrap();
+        let fps = header.iter().position(|h| h == "fps").unwrap();
+        std::iter::once(header)
+            .chain(lines)
+            .map(|mut r| {
+                r.remove(fps);
+                r
+            })
+            .collect()
+    };
+    assert_eq!(rows(&killed), rows(&straight), "metrics.csv differs beyond fps");
+    let left: Vec<String> = std::fs::read_dir(killed.join("cells/pendulum/vanilla"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, ["s0"], "the partial folder and the lock are gone");
+
+    // The hash is sha256sum's line for the weights, and a cell that keeps only the hash (its
+    // weights left out of a repository) still counts as finished.
+    let line = String::from_utf8(cell_file(&killed, "model.sha256")).unwrap();
+    let (hash, name) = line.trim_end().split_once("  ").unwrap();
+    assert!(hash.len() == 64 && hash.bytes().all(|b| b.is_ascii_hexdigit()) && name == "model.safetensors", "{line}");
+    let sum =
+        Command::new("sha256sum").arg(killed.join("cells/pendulum/vanilla/s0/model.safetensors")).output().unwrap();
+    assert!(String::from_utf8_lossy(&sum.stdout).starts_with(hash), "the hash is not the weights' sha256");
+    std::fs::remove_file(killed.join("cells/pendulum/vanilla/s0/model.safetensors")).unwrap();
+    assert!(bench(&sweep, &killed).status().unwrap().success());
+    assert!(!killed.join("cells/pendulum/vanilla/s0/model.safetensors").exists(), "the cell was trained again");
+}
