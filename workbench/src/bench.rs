@@ -58,8 +58,8 @@ pub const PAPER_METHODS: [&str; 8] =
 pub const QUADRUPED_TASKS: [&str; 3] = ["velocity", "handstand", "imitation"];
 
 /// Steps per quadruped task in `robotics_quick`. On 2 cores Vanilla trains its [512, 256, 128]
-/// nets at ~2 k env steps/s and LipsNet+L2C2 at ~0.25 k (its Jacobian norm), so the six cells
-/// take about 3 · 250 k · (1/2000 + 1/250) s ≈ 56 min.
+/// nets at ~5 k env steps/s and LipsNet+L2C2 at ~0.5 k (its Jacobian norm), so the six cells
+/// take about 3 · 250 k · (1/5000 + 1/500) s ≈ 28 min.
 pub const ROBOTICS_QUICK_STEPS: usize = 250_000;
 
 /// `robotics`' tasks and budgets: each the budget at which Vanilla meets the task's acceptance
@@ -72,7 +72,7 @@ pub const ROBOTICS_BUDGETS: [(&str, usize); 4] =
 /// (about 5 minutes on 2 cores). `gymnasium`: every Gymnasium-family task (Pendulum, Reacher,
 /// Ant, Lunar), the eight methods, three seeds, the paper's budgets and 100 evaluation
 /// episodes per seed (the protocol of `results/gymnasium/`; a few hours on 2 cores). `robotics_quick`: the quadruped tasks, Vanilla and
-/// LipsNet+L2C2, one seed, [`ROBOTICS_QUICK_STEPS`] each (about an hour on 2 cores), each cell
+/// LipsNet+L2C2, one seed, [`ROBOTICS_QUICK_STEPS`] each (about half an hour on 2 cores), each cell
 /// deployed too. `robotics`: the eight methods on the robot tasks at [`ROBOTICS_BUDGETS`], DR
 /// on, the hand on `rotate_z`, seeds 0 and 1 (every cell of seed 0 runs first), each deployed.
 /// `pareto_quick`: Pendulum, Vanilla and the four regularised methods at five

@@ -197,7 +197,7 @@ enum Command {
     Bench {
         /// A named sweep: quick (Pendulum, 8 methods, 2 seeds), gymnasium (Pendulum, Reacher, Ant and
         /// Lunar, 8 methods, 3 seeds, 100 evaluation episodes), robotics_quick (the quadruped tasks,
-        /// Vanilla and LipsNet+L2C2, 1 seed, ~1 h, each cell also deployed), robotics (the paper's
+        /// Vanilla and LipsNet+L2C2, 1 seed, ~30 min, each cell also deployed), robotics (the paper's
         /// robot table: 8 methods on velocity, handstand, imitation and the hand, 2 seeds, each
         /// task at Vanilla's acceptance budget, deployed; results/robotics/), pareto_quick (Pendulum,
         /// Vanilla and CAPS, L2C2, LipsNet+CAPS, LipsNet+L2C2 at 5 weights each, 2 seeds: the Pareto
