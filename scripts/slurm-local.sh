@@ -9,7 +9,8 @@
 # the caller turns that into a skipped test). Only stdout lines are SKIP:/READY/status output;
 # apt and progress chatter go to stderr.
 #
-# Env: SLURM_LOCAL_CPUS=N advertises N CPUs instead of `nproc` (oversubscribes, so N array tasks
+# Env: WB_SLURM_LOCAL=1 is required for `start` (it installs packages, writes /etc/slurm and
+# starts daemons as root); without it `start` says SKIP. SLURM_LOCAL_CPUS=N advertises N CPUs instead of `nproc` (oversubscribes, so N array tasks
 # can run at once on a small machine); slurmd is then told to trust slurm.conf over the hardware.
 # SLURM_LOCAL_MIN_JOB_AGE=S keeps finished jobs visible to squeue/scontrol for S s (default 4,
 # see MinJobAge below). Both are read by the daemons at start, so change them between stop/start.
@@ -292,6 +293,9 @@ stop_one() { # stop_one NAME: SIGTERM the recorded daemon, wait, SIGKILL if it l
 }
 
 cmd_start() {
+  # Installing packages, writing /etc/slurm and starting daemons changes the machine outside the
+  # checkout: only when asked (CI asks, in .ci/run).
+  [[ ${WB_SLURM_LOCAL:-} == 1 ]] || skip "the local Slurm cluster changes the machine (apt, /etc/slurm, daemons); set WB_SLURM_LOCAL=1 to allow it"
   install_slurm
   [[ $(id -u) -eq 0 ]] || die "start needs root (daemons run as root / munge)"
   mkdir -p "$state_dir"
