@@ -172,6 +172,17 @@ pub fn caps_terms(
     caps_terms_with_noise(mean, obs, next_obs, not_done, mean_obs, cfg, &noise)
 }
 
+/// CAPS as a regulariser of PPO: λ_T·L_T and λ_S·L_S.
+pub struct Caps;
+
+impl crate::regularizer::LossTerms for Caps {
+    fn loss_terms(&self, b: &crate::regularizer::Minibatch, rng: &mut Rng) -> Result<Vec<(&'static str, Tensor)>> {
+        let cfg = &b.params.caps;
+        let t = caps_terms(b.mean, b.obs, b.next_obs, b.not_done, b.mean_obs, cfg, rng)?;
+        Ok(vec![("caps_temporal", (t.temporal * cfg.lambda_t)?), ("caps_spatial", (t.spatial * cfg.lambda_s)?)])
+    }
+}
+
 /// [`caps_terms`] with the standard-normal draw ε `(B, n_obs)` given explicitly
 /// (s̄ = s + σ·ε), so tests can reproduce the value by hand.
 pub fn caps_terms_with_noise(

@@ -210,6 +210,27 @@ pub fn l2c2_terms(
     l2c2_terms_with_u(mean, value, obs, next_obs, not_done, mean_obs, value_obs, log_std, cfg, &u)
 }
 
+/// L2C2 as a regulariser of PPO: its actor and critic terms (each already weighted).
+pub struct L2c2;
+
+impl crate::regularizer::LossTerms for L2c2 {
+    fn loss_terms(&self, b: &crate::regularizer::Minibatch, rng: &mut Rng) -> Result<Vec<(&'static str, Tensor)>> {
+        let t = l2c2_terms(
+            b.mean,
+            b.value,
+            b.obs,
+            b.next_obs,
+            b.not_done,
+            b.mean_obs,
+            b.values,
+            b.log_std,
+            &b.params.l2c2,
+            rng,
+        )?;
+        Ok(vec![("l2c2_actor", t.actor), ("l2c2_critic", t.critic)])
+    }
+}
+
 /// [`l2c2_terms`] with the interpolation factors u `(B, n_obs)` given explicitly (they should
 /// lie in [−w, w], w = [`L2C2Config::half_width`], for the weight bounds to hold).
 #[allow(clippy::too_many_arguments)]

@@ -20,6 +20,7 @@ pub mod method;
 pub mod mlp;
 pub mod optim;
 pub mod params;
+pub mod regularizer;
 
 pub use activation::Activation;
 pub use actor::ActorMean;

@@ -44,6 +44,16 @@ impl Architecture {
 
 impl Regularizer {
     pub const ALL: [Regularizer; 3] = [Self::None, Self::Caps, Self::L2c2];
+
+    /// The registry of regularisers: the loss terms this one adds to PPO's (none for `None`).
+    pub fn loss_terms(self) -> Option<&'static dyn crate::regularizer::LossTerms> {
+        match self {
+            Self::None => None,
+            Self::Caps => Some(&crate::caps::Caps),
+            Self::L2c2 => Some(&crate::l2c2::L2c2),
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Self::None => "none",

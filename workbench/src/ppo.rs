@@ -6,7 +6,7 @@ use crate::seeds;
 use anyhow::{Context, Result, bail};
 use candle_core::{Device, Tensor};
 use methods::optim::Adam;
-use methods::{Activation, Method, Regularizer, Rng, caps, l2c2};
+use methods::{Activation, Method, Rng};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -891,46 +891,32 @@ impl Trainer {
                 if let Some(aux) = self.policy.actor.aux_loss(&obs)? {
                     terms.push((self.policy.actor.aux_loss_name(), aux));
                 }
-                if self.method.regularizer != Regularizer::None {
+                if let Some(regularizer) = self.method.regularizer.loss_terms() {
                     let next_obs = Tensor::from_vec(gather(&ro.next_obs, d), (b, d), &Device::Cpu)?;
                     let not_done = Tensor::from_vec(gather(&not_done, 1), b, &Device::Cpu)?;
-                    let actor = &self.policy.actor;
-                    let mean_fn = |x: &Tensor| actor.forward(x, true);
-                    match self.method.regularizer {
-                        Regularizer::Caps => {
-                            let cfg = &self.method.params.caps;
-                            let t = caps::caps_terms(&mean_fn, &obs, &next_obs, &not_done, &mean, cfg, &mut self.rng)?;
-                            terms.push(("caps_temporal", (t.temporal * cfg.lambda_t)?));
-                            terms.push(("caps_spatial", (t.spatial * cfg.lambda_s)?));
-                        }
-                        Regularizer::L2c2 => {
-                            let critic = &self.policy;
-                            // A privileged critic does not see the policy's observation that
-                            // L2C2 perturbs, so its term is V(s) − V(s) = 0 there.
-                            let value_fn = |x: &Tensor| match critic.critic_obs_dim {
-                                None => critic.value(x, true),
-                                Some(_) => Ok(values.clone()),
-                            };
-                            // The std is detached: with a state-independent std the Hellinger
-                            // term would otherwise reward widening the policy, not smoothing it.
-                            let log_std = self.policy.log_std.as_tensor().detach();
-                            let t = l2c2::l2c2_terms(
-                                &mean_fn,
-                                &value_fn,
-                                &obs,
-                                &next_obs,
-                                &not_done,
-                                &mean,
-                                &values,
-                                &log_std,
-                                &self.method.params.l2c2,
-                                &mut self.rng,
-                            )?;
-                            terms.push(("l2c2_actor", t.actor));
-                            terms.push(("l2c2_critic", t.critic));
-                        }
-                        Regularizer::None => unreachable!(),
-                    }
+                    let policy = &self.policy;
+                    let mean_fn = |x: &Tensor| policy.actor.forward(x, true);
+                    // A privileged critic does not see the policy's observation that L2C2
+                    // perturbs, so its term is V(s) − V(s) = 0 there.
+                    let value_fn = |x: &Tensor| match policy.critic_obs_dim {
+                        None => policy.value(x, true),
+                        Some(_) => Ok(values.clone()),
+                    };
+                    // The std is detached: with a state-independent std the Hellinger term
+                    // would otherwise reward widening the policy, not smoothing it.
+                    let log_std = policy.log_std.as_tensor().detach();
+                    let batch = methods::regularizer::Minibatch {
+                        mean: &mean_fn,
+                        value: &value_fn,
+                        obs: &obs,
+                        next_obs: &next_obs,
+                        not_done: &not_done,
+                        mean_obs: &mean,
+                        values: &values,
+                        log_std: &log_std,
+                        params: &self.method.params,
+                    };
+                    terms.extend(regularizer.loss_terms(&batch, &mut self.rng)?);
                 }
                 for (_, t) in &terms {
                     loss = (loss + t)?;
