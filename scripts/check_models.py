@@ -2,7 +2,7 @@
 """Dev tool (not part of CI): verify models/reacher.xml and models/ant.xml.
 
 Checks every compiled quantity and behavioural check of
-shared/specs/kinematics.md sections 1 (Ant) and 2 (Reacher) against our own
+docs/kinematics.md sections 1 (Ant) and 2 (Reacher) against our own
 MJCF files, then replays the parity fixtures in tasks/tests/data/ through our
 models with a plain Python port of the Gymnasium v4 step and reports the max
 abs difference.  Optionally (if gymnasium is importable) it also compares our
@@ -120,7 +120,7 @@ def mjname(m, obj, i):
 
 # ---------------------------------------------------------------------------------------------
 def check_reacher():
-    print("=== Reacher (kinematics.md section 2) ===")
+    print("=== Reacher (docs/kinematics.md section 2) ===")
     m = mujoco.MjModel.from_xml_path(os.path.join(MODELS, "reacher.xml"))
     d = mujoco.MjData(m)
     counts(m, dict(nq=4, nv=4, nu=2, na=0, nbody=5, njnt=4, ngeom=10, nsite=0, ntendon=0, nmesh=0,
@@ -238,7 +238,7 @@ def f(x):
 
 
 def check_ant():
-    print("=== Ant (kinematics.md section 1) ===")
+    print("=== Ant (docs/kinematics.md section 1) ===")
     m = mujoco.MjModel.from_xml_path(os.path.join(MODELS, "ant.xml"))
     d = mujoco.MjData(m)
     counts(m, dict(nq=15, nv=14, nu=8, na=0, nbody=14, njnt=9, ngeom=14, nsite=0, ntendon=0, nmesh=0,

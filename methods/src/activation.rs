@@ -22,7 +22,7 @@ impl Activation {
     }
 
     /// φ'(z), itself a differentiable function of `z`: LipsNet back-propagates through its
-    /// analytic Jacobian, so the second derivative must come out right (methods.md §4.6).
+    /// analytic Jacobian, so the second derivative must come out right (docs/methods.md §4.6).
     pub fn derivative(self, z: &Tensor) -> Result<Tensor> {
         match self {
             // 1 − tanh²(z) with the same tanh as `forward`, so J is the Jacobian of the very f

@@ -7,10 +7,10 @@
 //! L_CAPS = λ_T L_T + λ_S L_S             added to the PPO loss (actor only)
 //! ```
 //!
-//! Conventions (methods.md §2.2–2.4):
+//! Conventions (docs/methods.md §2.2–2.4):
 //! * μ is the deterministic actor mean. The state-independent log-std and the critic are not
 //!   touched ("CAPS modifies only the actor loss function", CAPS thesis).
-//! * D is configurable, [`CapsDistance`] (methods.md §2.3):
+//! * D is configurable, [`CapsDistance`] (docs/methods.md §2.3):
 //!   - `l2`: the unsquared Euclidean distance per sample, averaged over the batch, as the CAPS
 //!     thesis words it ("In practice, we use Euclidean distances for D_T and D_S", §2.1). Its
 //!     gradient has a constant size (1/B per row, whatever the gap): a total-variation-like
@@ -50,7 +50,7 @@ pub struct CapsConfig {
 }
 
 /// The distance D(μ, μ̄) between two action-mean batches `(B, n_act)`, before the mean over rows
-/// (methods.md §2.3). λ values tuned for one form do not carry to another.
+/// (docs/methods.md §2.3). λ values tuned for one form do not carry to another.
 ///
 /// Default `half_mse`, chosen by measurement: Pendulum, 150k steps, the paper's λ_T 0.1 / λ_S 0.5 /
 /// σ 0.1, seeds 0–2, 100 evaluation episodes each, against Vanilla's −941±23 on the same seeds
@@ -152,7 +152,7 @@ impl CapsTerms {
 ///   evaluations, as in the paper.
 ///
 /// Normalisers: L_T = Σ_b m_b D_b(μ(s_b), μ(s'_b)) / max(Σ_b m_b, 1), the mean over **valid**
-/// rows (D_b the per-row distance of [`CapsDistance::rows`]), rather than methods.md §2.2's
+/// rows (D_b the per-row distance of [`CapsDistance::rows`]), rather than docs/methods.md §2.2's
 /// literal mean over all rows of (D_b·m_b). With the
 /// all-rows mean the effective λ_T would shrink by the fraction of valid rows, so it would vary
 /// between minibatches and be weakest exactly when episodes are short (early training, frequent

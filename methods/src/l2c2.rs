@@ -7,7 +7,7 @@
 //! ```
 //!
 //! The seed paper omits the sampling details and names the hyperparameters σ, λ_lower (λ̲),
-//! λ_upper (λ̄), β. Those names match "family A" of methods.md §3.2 (the third-party ASAP
+//! λ_upper (λ̄), β. Those names match "family A" of docs/methods.md §3.2 (the third-party ASAP
 //! `L2C2PPO` port; no official code was found, §3.1), implemented here:
 //!
 //! ```text
@@ -25,7 +25,7 @@
 //!
 //! Deviations from the ASAP code, each deliberate:
 //! * d_π uses the closed form of H² for two diagonal Gaussians with the same (state-independent)
-//!   std, `1 − Π_j exp(−(μ_j − μ̄_j)²/(8σ_j²))` (methods.md §3.2), instead of ASAP's 4-sample
+//!   std, `1 − Π_j exp(−(μ_j − μ̄_j)²/(8σ_j²))` (docs/methods.md §3.2), instead of ASAP's 4-sample
 //!   Monte-Carlo estimate `clamp(1 − ¼Σ_m exp(½[log π(a_m|s̄) − log π(a_m|s)]), 0)`, which
 //!   estimates the same quantity: the closed form is exact, has no sampling noise (and needs no
 //!   clamp, being in [0, 1) by construction), and consumes no random numbers.
@@ -35,7 +35,7 @@
 //!   of a shuffled minibatch, a bug, §3.2/§2.4).
 //!
 //! λ_lower = 0 makes ε = 0 and therefore λ_π = λ_V = 0: L2C2 is **off** under every public
-//! formula (methods.md §3.5; issue InternRobotics/HoST#42), although the seed paper's
+//! formula (docs/methods.md §3.5; issue InternRobotics/HoST#42), although the seed paper's
 //! Gymnasium column lists λ_lower = 0.0. See [`L2C2Config::paper_gymnasium`] and `Default`.
 
 use crate::caps::{masked_successor, row_mask, valid_row_mean};
@@ -66,7 +66,7 @@ impl Default for L2C2Config {
     /// Reacher 0.56±0.09 vs 0.62±1.08, Lunar 5.43±0.78 vs 6.24±7.05), which is what an L2C2 that
     /// is off would also give. We keep 0.01, the value of every other column and of the
     /// reference port (ASAP, pendulum: σ 1, λ_D 0.01, λ_U 1, β 0.1), so that "l2c2" is L2C2
-    /// (methods.md §3.5, §9); [`L2C2Config::paper_gymnasium`] is the literal table. Numerically
+    /// (docs/methods.md §3.5, §9); [`L2C2Config::paper_gymnasium`] is the literal table. Numerically
     /// equal to [`L2C2Config::robotics`].
     fn default() -> Self {
         Self { lambda_lower: 0.01, ..Self::paper_gymnasium() }
@@ -139,7 +139,7 @@ impl L2C2Config {
         if self.lambda_lower == 0.0 {
             Some(
                 "L2C2 is disabled: lambda_lower = 0 gives eps = 0, so both weights are 0 and the run is Vanilla PPO \
-                  (the seed paper's Gymnasium table value; see methods.md §3.5)"
+                  (the seed paper's Gymnasium table value; see docs/methods.md §3.5)"
                     .into(),
             )
         } else if self.sigma == 0.0 {

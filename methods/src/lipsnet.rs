@@ -1,14 +1,15 @@
 //! LipsNet-L (Song et al., ICML 2023) as the actor mean: a(x) = K(x)·f(x) / (‖J_f(x)‖_F + ε).
 //!
 //! The reference (`xjsong99/LipsNet/lipsnet.py`) gets J_f from `vmap(jacrev(f))` and needs a
-//! double backward; candle has no second-order autodiff (rust-stack.md §2.1). Here J_f is built
-//! analytically in the forward pass from ordinary ops, J = W_L·diag(φ'(z_{L−1}))·W_{L−1}⋯diag(φ'(z₁))·W₁
-//! (methods.md §4.6), with φ' a differentiable function of z, so first-order autodiff through it
-//! is the exact gradient of the reference's forward value.
+//! double backward, which candle does not support upstream (docs/rust-stack.md §2.1). Here J_f =
+//! W_L·diag(φ'(z_{L−1}))·W_{L−1}⋯diag(φ'(z₁))·W₁ (docs/methods.md §4.6) is built analytically:
+//! in training its norm comes from one op with a hand-derived backward ([`crate::jacobian`]),
+//! and [`LipsNet::jacobian`] builds J itself from candle ops, differentiable through φ'(z), as the
+//! op's reference. Both give the exact gradient of the reference's forward value.
 //!
 //! Differences from the reference, on purpose:
 //! * the K regulariser λ·mean K² is returned by [`LipsNet::aux_loss`] for the PPO loss instead of
-//!   being back-propagated inside `forward` (the zero_grad-ordering pitfall, methods.md §4.3);
+//!   being back-propagated inside `forward` (the zero_grad-ordering pitfall, docs/methods.md §4.3);
 //! * no tanh squash of the output (`squash_action=False`, as every Gaussian-PPO port does, §4.5);
 //! * K always ends with softplus (the reference constructor default `nn.Identity` is a bug, §4.4).
 //!
@@ -30,30 +31,30 @@ use candle_core::{Result, Tensor};
 use serde::{Deserialize, Serialize};
 
 /// Added under the square root of ‖J‖_F so that J = 0 (e.g. dead ReLUs, zero weights) has a finite
-/// gradient; negligible next to any real Jacobian (methods.md §4.6, "safe norm").
+/// gradient; negligible next to any real Jacobian (docs/methods.md §4.6, "safe norm").
 pub const NORM_TINY: f64 = 1e-12;
 
 /// LipsNet-L hyperparameters. Defaults are the seed paper's Gymnasium values (its hyperparameter
-/// table, collected in methods.md §9).
+/// table, collected in docs/methods.md §9).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct LipsNetConfig {
-    /// Hidden sizes of f. Seed Gymnasium: [64, 64] (methods.md §4.5, §9).
+    /// Hidden sizes of f. Seed Gymnasium: [64, 64] (docs/methods.md §4.5, §9).
     pub f_hidden: Vec<usize>,
-    /// Hidden activation of f. Seed Gymnasium: ELU (methods.md §4.5, §9); the reference code's
+    /// Hidden activation of f. Seed Gymnasium: ELU (docs/methods.md §4.5, §9); the reference code's
     /// default is ReLU.
     pub f_activation: Activation,
-    /// Hidden sizes of the K network (its output is one unit). Seed Gymnasium: [32] (methods.md §9).
+    /// Hidden sizes of the K network (its output is one unit). Seed Gymnasium: [32] (docs/methods.md §9).
     pub k_hidden: Vec<usize>,
-    /// Hidden activation of K. Seed and reference: Tanh (methods.md §4.1, §9).
+    /// Hidden activation of K. Seed and reference: Tanh (docs/methods.md §4.1, §9).
     pub k_activation: Activation,
     /// Added to the bias of K's last Linear, before the softplus, as the reference does
-    /// (`self.k[-2].bias.data += k_init`). Seed Gymnasium: 1 (methods.md §4.4, §9), so
+    /// (`self.k[-2].bias.data += k_init`). Seed Gymnasium: 1 (docs/methods.md §4.4, §9), so
     /// K ≈ softplus(1) ≈ 1.31 at init, not 1.
     pub k_init: f64,
-    /// Weight λ of the K regulariser λ·mean_b K(x_b)². Seed Gymnasium: 0.1 (methods.md §4.3, §9).
+    /// Weight λ of the K regulariser λ·mean_b K(x_b)². Seed Gymnasium: 0.1 (docs/methods.md §4.3, §9).
     pub lambda: f64,
-    /// ε in the denominator ‖J‖_F + ε. Seed and reference: 1e-4 (methods.md §4.1, §9).
+    /// ε in the denominator ‖J‖_F + ε. Seed and reference: 1e-4 (docs/methods.md §4.1, §9).
     pub eps: f64,
     /// What f and K see: the observation, or an SB3-style feature extractor's latent (module
     /// docs).
@@ -289,7 +290,7 @@ impl LipsNet {
         })
     }
 
-    /// λ·mean_b K(h_b)², a scalar (methods.md §4.3: added once per minibatch to the PPO loss).
+    /// λ·mean_b K(h_b)², a scalar (docs/methods.md §4.3: added once per minibatch to the PPO loss).
     pub fn aux_loss(&self, obs: &Tensor) -> Result<Option<Tensor>> {
         Ok(Some((self.k_value(&self.latent(obs)?)?.sqr()?.mean_all()? * self.lambda)?))
     }

@@ -1,5 +1,5 @@
 //! Liu-Lipschitz MLP (Liu, Williams, Jacobson, Fidler, Litany; SIGGRAPH 2022) as the actor mean
-//! (methods.md §5). Every layer i, output layer included, has a learnable scalar c_i and uses
+//! (docs/methods.md §5). Every layer i, output layer included, has a learnable scalar c_i and uses
 //!
 //!   Ŵ_i = W_i · min(1, softplus(c_i) / absrowsum_i)[:, None],   absrowsum_i = Σ_k |W_i[:, k]|,
 //!
@@ -17,7 +17,7 @@
 //! * `network`: the network bound Π_i softplus(c_i) = v, split evenly: softplus(c_i) = v^(1/L)
 //!   for L layers (10^(1/3) ≈ 2.15 for three layers, which clips the 64 → 64 layer).
 //! * `weights`: softplus(c_i) = max_r Σ_k |W_i[r, k]| of the initial weights, the reference's
-//!   data-dependent init (jaxgptoolbox `lipschitz_mlp`, methods.md §5): every layer starts with
+//!   data-dependent init (jaxgptoolbox `lipschitz_mlp`, docs/methods.md §5): every layer starts with
 //!   its bound tight on its largest row, so any growth of that row is clipped unless c_i grows
 //!   with it. (The reference sets the *raw* c_i to that sum, so its bound is softplus(sum),
 //!   looser by log(1 + e^−sum): 0.73 instead of 0.065 for the output layer. Here the bound
@@ -35,19 +35,19 @@ use serde::{Deserialize, Serialize};
 const ROWSUM_TINY: f64 = 1e-12;
 
 /// Liu-Lipschitz hyperparameters. Defaults: the seed paper's Gymnasium values (its hyperparameter
-/// table, collected in methods.md §9) and the vanilla actor's shape.
+/// table, collected in docs/methods.md §9) and the vanilla actor's shape.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct LiuLipschitzConfig {
     /// Hidden sizes; as the vanilla actor, [64, 64].
     pub hidden: Vec<usize>,
-    /// Hidden activation; as the vanilla actor, tanh (the official demo uses ReLU, methods.md §5).
+    /// Hidden activation; as the vanilla actor, tanh (the official demo uses ReLU, docs/methods.md §5).
     pub activation: Activation,
     /// Weight α of the loss α·Π_i softplus(c_i). Seed Gymnasium and official demo: 1e-6
-    /// (methods.md §5, §9).
+    /// (docs/methods.md §5, §9).
     pub lambda: f64,
     /// The seed's "initial Lipschitz constant" v: 10 (Gymnasium and most robotics columns), 1
-    /// (Velocity) (methods.md §9). How it sets c_i depends on [`LiuLipschitzConfig::c_init`];
+    /// (Velocity) (docs/methods.md §9). How it sets c_i depends on [`LiuLipschitzConfig::c_init`];
     /// `weights` ignores it. Values are softplus values: with `per_layer`, c_i = softplus⁻¹(10)
     /// ≈ 9.9999546 (the other reading, c_i = 10, differs by 4.5e-5).
     pub initial_lipschitz: f64,
@@ -196,7 +196,7 @@ impl LiuLipschitz {
         out.forward_with(&h, &Self::normalize(out, self.cs.last().expect("the output layer has a c"))?)
     }
 
-    /// λ·Π_i softplus(c_i), a scalar (methods.md §5).
+    /// λ·Π_i softplus(c_i), a scalar (docs/methods.md §5).
     pub fn aux_loss(&self, _x: &Tensor) -> Result<Option<Tensor>> {
         Ok(Some((self.lipschitz_bound()? * self.lambda)?))
     }
@@ -393,7 +393,7 @@ mod tests {
             c.set(&Tensor::new(&[cs[i]], &Device::Cpu).unwrap()).unwrap();
             let fd = (lp - lm) / (2.0 * h);
             assert!((g - fd).abs() < 1e-7 * fd.abs(), "c_{i}: autodiff {g} vs fd {fd}");
-            // α·Π/softplus(c_i)·sigmoid(c_i) (methods.md §5).
+            // α·Π/softplus(c_i)·sigmoid(c_i) (docs/methods.md §5).
             let closed = 1e-6 * prod / sp(cs[i]) / (1.0 + (-cs[i]).exp());
             assert!((g - closed).abs() < 1e-9 * closed.abs(), "c_{i}: autodiff {g} vs closed form {closed}");
         }

@@ -1,7 +1,7 @@
 //! Local SN (Takase et al., arXiv:2012.13744, as used by the seed paper): the vanilla actor-mean
-//! MLP with its OUTPUT layer spectrally normalised, W_sn = δ·W/σ(W) (methods.md §6).
+//! MLP with its OUTPUT layer spectrally normalised, W_sn = δ·W/σ(W) (docs/methods.md §6).
 //!
-//! σ is estimated as `torch.nn.utils.parametrizations.spectral_norm` does (methods.md §6.1):
+//! σ is estimated as `torch.nn.utils.parametrizations.spectral_norm` does (docs/methods.md §6.1):
 //! persistent vectors u (out) and v (in), 15 power iterations at construction, then one power
 //! iteration without gradient per training forward, and σ = uᵀWv — **signed**, differentiable
 //! w.r.t. W only. Rollout/eval forwards use the stored u, v and do not advance them (SB3 puts the
@@ -20,12 +20,12 @@ use candle_core::{DType, Result, Tensor};
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex};
 
-/// `normalize(x) = x / max(‖x‖, eps)` as PyTorch's `eps=1e-12` (methods.md §6.1), and the σ guard:
+/// `normalize(x) = x / max(‖x‖, eps)` as PyTorch's `eps=1e-12` (docs/methods.md §6.1), and the σ guard:
 /// only |σ| < 1e-12 is replaced, by ±1e-12 with σ's sign (+ for σ = 0).
 const SN_EPS: f64 = 1e-12;
 
 /// Local SN hyperparameters. Defaults: the seed paper's Gymnasium values (its hyperparameter
-/// table: output layer only, δ = 1; methods.md §6, §9) and PyTorch's `spectral_norm` defaults.
+/// table: output layer only, δ = 1; docs/methods.md §6, §9) and PyTorch's `spectral_norm` defaults.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct LocalSnConfig {
@@ -33,17 +33,17 @@ pub struct LocalSnConfig {
     pub hidden: Vec<usize>,
     /// Hidden activation; as the vanilla actor, tanh (SB3 PPO default).
     pub activation: Activation,
-    /// Target spectral norm δ of the output layer: W_sn = δ·W/σ. Seed: 1 (methods.md §6, §9).
+    /// Target spectral norm δ of the output layer: W_sn = δ·W/σ. Seed: 1 (docs/methods.md §6, §9).
     pub delta: f64,
     /// Power iterations per training forward. PyTorch `n_power_iterations` default: 1
-    /// (methods.md §6.1, §9).
+    /// (docs/methods.md §6.1, §9).
     pub power_iterations: usize,
     /// Power iterations run once at construction. Default 15 = the current
     /// `torch.nn.utils.parametrizations.spectral_norm`, which runs 15 at registration, so the
     /// very first (rollout) forward already divides by ≈ σ_max(W). 0 = the old hook API
     /// `torch.nn.utils.spectral_norm` (no warm-up): until the first training forward, σ is the
     /// random projection uᵀWv of random unit u, v, which underestimates σ_max, possibly by a lot
-    /// (methods.md §6.1).
+    /// (docs/methods.md §6.1).
     pub warmup_iterations: usize,
     /// Also spectrally normalise the critic's output layer (SB3's `value_net`). The seed paper
     /// says only "the output layer"; Takase et al. normalise the policy. Off by default; a

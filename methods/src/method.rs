@@ -155,7 +155,7 @@ impl MethodParams {
     /// The paper's table for `family`.
     ///
     /// L2C2 in the Gymnasium column: the paper prints λ_lower = 0.0, which makes ε = 0 and turns
-    /// L2C2 off under every public formula (methods.md §3.5). The paper's Gymnasium L2C2 results
+    /// L2C2 off under every public formula (docs/methods.md §3.5). The paper's Gymnasium L2C2 results
     /// are all within 1 sd of Vanilla (e.g. Pendulum −962±44 vs −944±57, Sm 0.73±0.08 vs
     /// 0.77±0.04), so they cannot tell the literal 0 (L2C2 off) from 0.01. The preset uses 0.01
     /// — the paper's own value for every other column and the reference port's — so that "l2c2"

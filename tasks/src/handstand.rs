@@ -3,7 +3,7 @@
 //! orientation vector, with joint-change and lin/ang velocity regularisation". No code of the
 //! paper's is public; the terms follow MuJoCo Playground's `Go1Footstand` (`handstand.py`, the
 //! hind-leg variant), with its caveat fixed: the contact cost is on the *lifted* (front) feet.
-//! tasks.md §2.4.
+//! docs/tasks.md §2.4.
 //!
 //! Weights (`[task.reward_scales]`), each × ctrl_dt, the per-step sum clipped at zero:
 //! - stand 2.0, the product of Playground's orientation `(0.5·x_body·v_target + 0.5)²` and height
@@ -21,7 +21,7 @@
 //!   haunches (body near vertical, IMU at ~0.27 m), which pays 0.87 + 0.77 of the 2 per second
 //!   of a stand; with it sitting pays nothing after the clip;
 //! - the paper's regularisers, whose weights it does not publish: joint_change −0.2
-//!   `Σ(q_t − q_{t−1})²`, lin_vel −0.02 `‖v_xy‖²`, ang_vel −0.01 `‖ω‖²`, a fifth of tasks.md's
+//!   `Σ(q_t − q_{t−1})²`, lin_vel −0.02 `‖v_xy‖²`, ang_vel −0.01 `‖ω‖²`, a fifth of docs/tasks.md's
 //!   starting point (1.0, 0.1, 0.05). At those, the initial policy's tumbling from the stance
 //!   (‖ω‖² ≈ 65, Σ Δq² ≈ 1 per step) costs 4.5 per second against ~0.7 earned, so the clipped
 //!   reward was zero on nearly every step and 160 k steps learnt nothing. A rise at 3 rad/s

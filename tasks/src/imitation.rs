@@ -1,6 +1,6 @@
 //! Quadruped motion imitation of the `dog_pace` clip (Peng et al. 2020, "Learning Agile Robotic
 //! Locomotion Skills by Imitating Animals"; their `imitation_task.py`) on our Go1-class model,
-//! retargeted from the clip's Laikago as tasks.md §2.5 prescribes.
+//! retargeted from the clip's Laikago as docs/tasks.md §2.5 prescribes.
 //!
 //! * **Clip.** The real `dog_pace.txt` of the motion-imitation 0.0.6 sdist, fetched by
 //!   `./wb setup` into vendor/motions/ (or `$WB_MOTION_CLIP`, or `task.clip_path`), its sha256
@@ -29,7 +29,7 @@
 //!   paper's imitation returns, ~700, exceed what 600 steps of a reward ≤ 1 can give), without
 //!   Peng's 20 → 600-step curriculum.
 //! * **Action** ([`ActionMode`]), through the shared actuation layer at scale 0.5:
-//!   `q* = q_ref(t + dt) + 0.5·a` by default, a residual on the reference (tasks.md's easier
+//!   `q* = q_ref(t + dt) + 0.5·a` by default, a residual on the reference (docs/tasks.md's easier
 //!   variant), or Peng's pose offset `q* = q_default + 0.5·a` (`action = "pose_offset"`; scale
 //!   0.5 as Playground's Go1, since the clip's hips are up to 0.8 rad from the default).
 //!   Residual is the default by measurement: Vanilla, seed 0, 128 envs, one core, the family's
@@ -193,7 +193,7 @@ pub enum ActionMode {
     /// The default (home) pose: Peng et al.'s `LaikagoPoseOffsetGenerator`.
     PoseOffset,
     /// The reference pose at the end of the step: a zero action tracks the clip, and the policy
-    /// learns the corrections that keep the robot on it (tasks.md §2.5's easier variant). Sm
+    /// learns the corrections that keep the robot on it (docs/tasks.md §2.5's easier variant). Sm
     /// then measures the corrections, not the clip's own joint motion.
     Residual,
 }
@@ -331,7 +331,7 @@ impl Go1Legs {
         Ok(legs)
     }
 
-    /// The analytic Go1 leg IK (tasks.md §2.5): joint angles (abduction, hip, knee) that put leg
+    /// The analytic Go1 leg IK (docs/tasks.md §2.5): joint angles (abduction, hip, knee) that put leg
     /// `l`'s foot at `p`, given from the abduction joint in the trunk frame.
     pub fn ik(&self, l: usize, p: V3) -> [f64; 3] {
         let ([x, y, z], d, (l1, l2)) = (p, self.offset[l], (self.thigh, self.calf));
@@ -364,7 +364,7 @@ fn laikago_fk(f: &[f64]) -> ([V3; 4], [V3; 4]) {
     (hips, toes)
 }
 
-/// Retarget the Laikago clip to the Go1 (tasks.md §2.5). The Go1 trunk origin lies midway
+/// Retarget the Laikago clip to the Go1 (docs/tasks.md §2.5). The Go1 trunk origin lies midway
 /// between its four abduction joints, so the Laikago point it follows is the midpoint of the
 /// Laikago's four (its root, the base COM, sits 3 cm above and 2 cm ahead of that); its height
 /// is `S·(z − z_toe,min) + foot radius`, the lowest toe of the clip taken as the ground.

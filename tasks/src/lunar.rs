@@ -1,5 +1,5 @@
 //! Gymnasium `LunarLanderContinuous-v3` (gymnasium/envs/box2d/lunar_lander.py) on our planar
-//! MuJoCo re-creation, models/lunar.xml (tasks.md §1.4).
+//! MuJoCo re-creation, models/lunar.xml (docs/tasks.md §1.4).
 //!
 //! The observation, the shaping reward, the engine mapping (including the dispersion and
 //! Gymnasium's side-engine point), the ±100 endings and the time limit are Box2D's formulas,
@@ -32,7 +32,7 @@
 //!    legs carry √(0.1·0.2) (models/lunar.xml).
 //! 7. The random streams differ (terrain, push, dispersion): statistics match, trajectories do
 //!    not. Gymnasium's heuristic lander scores 284.2 ± 17.5 here against 284.5 ± 17.0 on Box2D
-//!    over 50 episodes (tasks.md §1.4.2; `tests/lunar.rs` checks it).
+//!    over 50 episodes (docs/tasks.md §1.4.2; `tests/lunar.rs` checks it).
 
 use crate::mujoco_env::{Physics, Sim, sensor_adr, shared_model};
 use crate::{BoxSpace, StepResult, Task, TaskError, TaskSpec, TaskState, reseed};
@@ -66,7 +66,7 @@ pub const OBS_DIM: usize = 8;
 pub const ACT_DIM: usize = 2;
 /// Gymnasium: `TimeLimit(max_episode_steps=1000)`.
 pub const MAX_EPISODE_STEPS: usize = 1000;
-/// 10 substeps of 0.002 s per 1/50 s control step (tasks.md §1.4.2: 0.005 × 4 misses the sleep
+/// 10 substeps of 0.002 s per 1/50 s control step (docs/tasks.md §1.4.2: 0.005 × 4 misses the sleep
 /// thresholds now and then).
 pub const SUBSTEPS: usize = 10;
 

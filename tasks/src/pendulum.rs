@@ -1,7 +1,7 @@
 //! Gymnasium `Pendulum-v1`, analytic (gymnasium/envs/classic_control/pendulum.py).
 //!
 //! The dynamics are integrated in Rust rather than MuJoCo: the ±8 rad/s clip sits between the
-//! velocity and the position update, which `mj_step` cannot reproduce (tasks.md §1.1).
+//! velocity and the position update, which `mj_step` cannot reproduce (docs/tasks.md §1.1).
 //! Arithmetic follows the reference's numpy types: state in f64, the action in f32.
 
 use crate::{BoxSpace, StepResult, Task, TaskError, TaskRng, TaskSpec, TaskState, TimeLimit, reseed};

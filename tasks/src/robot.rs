@@ -12,7 +12,7 @@
 //! A model with `position` actuators (the Shadow hand: IsaacGym's "drive mode from MJCF") keeps
 //! them: the target goes into `ctrl` (clamped to `ctrlrange`, the joint range), MuJoCo applies
 //! `kp·(q* − q)` within `forcerange`, and the joint's own damping is the D term. DR then scales
-//! the actuator's kp (`gainprm`, `biasprm`) and the joint damping in the model copy (tasks.md §6).
+//! the actuator's kp (`gainprm`, `biasprm`) and the joint damping in the model copy (docs/tasks.md §6).
 
 use crate::mujoco_env::{Sim, own_copy};
 use crate::{TaskError, TaskRng};
@@ -87,7 +87,7 @@ impl ActuationConfig {
 }
 
 /// The paper's domain randomisation (`[task.domain_randomization]`), mapped to MuJoCo as in
-/// tasks.md §6. Ranges are `[lo, hi]`, drawn uniformly per env at every reset.
+/// docs/tasks.md §6. Ranges are `[lo, hi]`, drawn uniformly per env at every reset.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct DomainRandomization {

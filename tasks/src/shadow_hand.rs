@@ -1,6 +1,6 @@
 //! In-hand cube reorientation with a Shadow-class hand: IsaacGymEnvs' `ShadowHand` task
 //! (`tasks/shadow_hand.py`, `cfg/task/ShadowHand.yaml`, after OpenAI et al. 2020) on our
-//! models/hand.xml (tasks.md §3).
+//! models/hand.xml (docs/tasks.md §3).
 //!
 //! The hand holds a 5 cm cube palm-up and must turn it to a goal orientation, shown by a
 //! non-colliding marker. Each success (within 0.1 rad of the goal) pays the bonus and draws a
@@ -166,7 +166,7 @@ impl ObsType {
 pub struct HandActuation {
     /// Seconds per policy step (IsaacGym `dt 1/60`, `controlFrequencyInv 1`).
     pub ctrl_dt: f64,
-    /// MuJoCo timestep (tasks.md §3.2: 1/480 s, 8 per control step).
+    /// MuJoCo timestep (docs/tasks.md §3.2: 1/480 s, 8 per control step).
     pub sim_dt: f64,
     pub latency_steps: usize,
 }
@@ -187,7 +187,7 @@ pub enum GoalRotation {
     Xyz,
     /// `HandManipulateBlockRotateZ`: the cube spawns flat on the palm at a random yaw and each
     /// goal is a random yaw, so the cube is only spun about the vertical: the easier task for
-    /// budgets far below the paper's (tasks.md §9, "reduced command ranges").
+    /// budgets far below the paper's (docs/tasks.md §9, "reduced command ranges").
     Z,
 }
 

@@ -1,6 +1,6 @@
 //! Quadruped velocity tracking on our Go1-class model (models/go1.xml): legged_gym's flat-terrain
 //! task (Rudin et al. 2021, `legged_robot.py`, `a1_config.py`) **without the action-rate term**,
-//! as the seed paper trains it, with the paper's domain randomisation (tasks.md §2.3, §6).
+//! as the seed paper trains it, with the paper's domain randomisation (docs/tasks.md §2.3, §6).
 //!
 //! 50 Hz policy, PD per substep at 200 Hz, 20 s episodes. The observation (48) is legged_gym's:
 //! base linear velocity ·2, angular velocity ·0.25, projected gravity, the command ·(2, 2, 0.25),

@@ -1,4 +1,4 @@
-//! models/go1.xml against its fact table (tasks.md §2.1), and two physical checks: the home
+//! models/go1.xml against its fact table (docs/tasks.md §2.1), and two physical checks: the home
 //! pose holds under legged_gym-style explicit PD, and an unpowered robot collapses onto the
 //! floor (so the contact sensors are shown to fire).
 

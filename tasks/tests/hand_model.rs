@@ -1,4 +1,4 @@
-//! models/hand.xml against the Shadow-hand fact tables (kinematics.md §3, tasks.md §3.2): counts,
+//! models/hand.xml against the Shadow-hand fact tables (docs/kinematics.md §3, docs/tasks.md §3.2): counts,
 //! options, every body's inertial and parent, every joint, actuator, coupling tendon, collision
 //! geom and contact pair, the qpos0 poses and mass-matrix diagonal; then two physical checks:
 //! the cube settles in the upturned palm where §3.14 says (with the J0↔J1 coupling holding), and
@@ -558,7 +558,7 @@ fn the_goal_marker_never_collides() {
 }
 
 /// Raw physics speed with noisy controls (not asserted; `--nocapture` shows it). Compare with
-/// tasks.md §5.2: 15.3 k mj_step/s for GR's mesh-stripped model (dt 0.002, nv 36).
+/// docs/tasks.md §5.2: 15.3 k mj_step/s for GR's mesh-stripped model (dt 0.002, nv 36).
 #[test]
 fn raw_step_speed() {
     let m = model();

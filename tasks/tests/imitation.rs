@@ -41,7 +41,7 @@ fn the_retargeted_clip_stays_within_go1_joint_limits() {
         lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]
     );
     println!("trunk z {zlo:.3}..{zhi:.3} m, speed {speed:.3} m/s, cycle {:.3} s", motion.duration());
-    // The pace the clip shows (tasks.md §2.5): ~0.9 m/s forward at a trunk height of ~0.36 m.
+    // The pace the clip shows (docs/tasks.md §2.5): ~0.9 m/s forward at a trunk height of ~0.36 m.
     assert!((0.8..1.0).contains(&speed), "speed {speed}");
     assert!(zlo > 0.33 && zhi < 0.39, "trunk z {zlo}..{zhi}");
 }

@@ -1,4 +1,4 @@
-//! models/lunar.xml against Box2D's LunarLander numbers (tasks.md §1.4): the hull's and legs'
+//! models/lunar.xml against Box2D's LunarLander numbers (docs/tasks.md §1.4): the hull's and legs'
 //! mass, centroid and inertia, the leg limits and motors, the contact filtering, and that the
 //! leg motors hold the legs at their limits through a landing, like Box2D's stiff-spring motors.
 

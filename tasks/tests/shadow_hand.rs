@@ -30,7 +30,7 @@ fn the_cube_rests_in_the_upturned_palm_for_two_seconds() {
             assert!(!terminated, "seed {seed}: the cube fell at step {step}");
         }
         let p = env.cube_position();
-        // Resting on the palm and the proximal phalanges (kinematics.md §3.14: z 0.166, whatever
+        // Resting on the palm and the proximal phalanges (docs/kinematics.md §3.14: z 0.166, whatever
         // the cube's orientation it lies within a cube's size of that).
         assert!(p[2] > 0.14 && p[2] < 0.2, "seed {seed}: cube at {p:?}");
         assert!((p[0] - 1.0).abs() < 0.04 && (p[1] - 0.87).abs() < 0.05, "seed {seed}: cube at {p:?}");

@@ -154,7 +154,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
 }
 
 /// `pareto_quick`'s axes: five weights of each regulariser's main term, a decade either side of
-/// the paper's Gymnasium value (CAPS λ_T 0.1, L2C2 λ_upper 1; methods.md §2–3).
+/// the paper's Gymnasium value (CAPS λ_T 0.1, L2C2 λ_upper 1; docs/methods.md §9).
 fn pareto_quick_grid() -> BTreeMap<String, Vec<toml::Value>> {
     let axis = |values: [f64; 5]| values.map(toml::Value::Float).to_vec();
     BTreeMap::from([

@@ -6,7 +6,7 @@
 //! folded into the weights) → clipped to the action bounds. LipsNet's output
 //! K(h)·f(h)/(‖J_f(h)‖_F + ε) stays a function of the input, so its Jacobian is built from
 //! ordinary ops as the workbench builds it: J = W_L·diag(φ'(z_{L−1}))⋯diag(φ'(z₁))·W₁, from
-//! the output side, with φ' as the same ops (methods.md §4.6).
+//! the output side, with φ' as the same ops (docs/methods.md §4.6).
 //!
 //! One input `observation` (batch, obs_dim) and one output `action` (batch, act_dim), both f32;
 //! standard ONNX opset 13 only, so any runtime loads it. The run's task, method and seed ride

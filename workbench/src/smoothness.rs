@@ -7,10 +7,10 @@
 //! * [`Convention::Paper`] (the default): `M = |FFT(a)|` **unnormalised**, on the actions in the
 //!   **environment's own units** (clipped to the action bounds, not rescaled), Sm computed per
 //!   episode on that episode's own length and then averaged over episodes. This is the scale of
-//!   the seed paper's table (Christmann et al. 2024; Vanilla Pendulum 0.77, Ant 1.94): methods.md
+//!   the seed paper's table (Christmann et al. 2024; Vanilla Pendulum 0.77, Ant 1.94): docs/methods.md
 //!   §1.3. It grows with the episode length and the action units, so compare within a task only.
 //! * [`Convention::Caps`]: exactly the CAPS authors' code (`bmabsout/CAPS_plotting/utils.py`,
-//!   methods.md §1.2): `M = 2/N·|FFT(a)|` on actions mapped onto [-1, 1] from the action bounds;
+//!   docs/methods.md §1.2): `M = 2/N·|FFT(a)|` on actions mapped onto [-1, 1] from the action bounds;
 //!   several episodes are truncated to the median length (shorter ones dropped). Sm is linear in
 //!   M, so the mean of those per-episode values is the Sm of the mean spectrum, as there.
 
