@@ -68,13 +68,22 @@ pub const ROBOTICS_QUICK_STEPS: usize = 250_000;
 pub const ROBOTICS_BUDGETS: [(&str, usize); 4] =
     [("velocity", 5_000_000), ("handstand", 2_400_000), ("imitation", 1_413_120), ("shadow_hand", 4_669_440)];
 
+/// The command ranges of `results/velocity/train.toml`, where Vanilla walks at 5 M steps; the
+/// task's defaults (legged_gym's ±1 m/s in x and y, ±1 rad/s) are not learnt in that budget (the
+/// first robotics sweep's Vanilla cell fell in every episode at 2 M steps with them).
+pub const VELOCITY_ACCEPTED_COMMANDS: [&str; 3] = [
+    "task.commands.lin_vel_x=[0.0, 1.0]",
+    "task.commands.lin_vel_y=[0.0, 0.0]",
+    "task.commands.ang_vel_yaw=[-0.5, 0.5]",
+];
+
 /// Named sweeps. `quick`: Pendulum, the eight methods, two seeds, the paper's 150k steps
 /// (about 5 minutes on 2 cores). `gymnasium`: every Gymnasium-family task (Pendulum, Reacher,
 /// Ant, Lunar), the eight methods, three seeds, the paper's budgets and 100 evaluation
 /// episodes per seed (the protocol of `results/gymnasium/`; a few hours on 2 cores). `robotics_quick`: the quadruped tasks, Vanilla and
 /// LipsNet+L2C2, one seed, [`ROBOTICS_QUICK_STEPS`] each (about half an hour on 2 cores), each cell
 /// deployed too. `robotics`: the eight methods on the robot tasks at [`ROBOTICS_BUDGETS`], DR
-/// on, the hand on `rotate_z`, seeds 0 and 1 (every cell of seed 0 runs first), each deployed.
+/// on, velocity at [`VELOCITY_ACCEPTED_COMMANDS`], the hand on `rotate_z`, seeds 0 and 1 (every cell of seed 0 runs first), each deployed.
 /// `pareto_quick`: Pendulum, Vanilla and the four regularised methods at five
 /// weights each (`[grid]`, [`pareto_quick_grid`]), two seeds, 150k steps: the Pareto fronts of
 /// `report`. `paper`: every registered task at the paper's budgets, 9 seeds.
@@ -119,10 +128,10 @@ pub fn preset(name: &str) -> Result<Sweep> {
             eval_episodes: 20,
             set: Vec::new(),
             grid: BTreeMap::new(),
-            task_set: BTreeMap::from([(
-                "shadow_hand".to_string(),
-                vec!["task.goal_rotation=\"z\"".to_string(), "task.goal_range=0.25".to_string()],
-            )]),
+            task_set: BTreeMap::from([
+                ("velocity".to_string(), VELOCITY_ACCEPTED_COMMANDS.map(String::from).to_vec()),
+                ("shadow_hand".to_string(), vec!["task.goal_rotation=\"z\"".into(), "task.goal_range=0.25".into()]),
+            ]),
         }),
         "pareto_quick" => Ok(Sweep {
             methods: ["vanilla", "caps", "l2c2", "lipsnet_caps", "lipsnet_l2c2"].map(String::from).to_vec(),
@@ -840,6 +849,11 @@ mod tests {
         let hand = config("shadow_hand");
         assert_eq!(hand.task.options.get("goal_rotation").and_then(|v| v.as_str()), Some("z"));
         assert_eq!(hand.task.options.get("goal_range").and_then(|v| v.as_float()), Some(0.25));
+        // Velocity runs at the committed acceptance run's commands.
+        let velocity = config("velocity");
+        let commands = velocity.task.options.get("commands").and_then(|c| c.as_table()).unwrap();
+        assert_eq!(commands.get("lin_vel_x").unwrap().to_string(), "[0.0, 1.0]");
+        assert_eq!(commands.get("ang_vel_yaw").unwrap().to_string(), "[-0.5, 0.5]");
         // The hand's overrides reach no other task, and DR is on everywhere.
         assert!(config("velocity").task.options.get("goal_rotation").is_none());
         for task in &r.tasks {
