@@ -6,31 +6,22 @@
 //! docs/tasks.md §2.4.
 //!
 //! Weights (`[task.reward_scales]`), each × ctrl_dt, the per-step sum clipped at zero:
-//! - stand 2.0, the product of Playground's orientation `(0.5·x_body·v_target + 0.5)²` and height
-//!   `exp(−(z* − min(z_imu, z*))/σ)` kernels, in place of their sum (Playground's orientation 1.0
-//!   and height 1.0, kept as terms at weight 0). The sum has two local optima that runs settled
-//!   in: on three legs, pitched (3 M steps, σ = 1: 1.5 of the 2 per second, as σ = 1 pays 77 %
-//!   of the height term on all fours), and sitting on the haunches, body ~55° up and the IMU at
-//!   0.23 m (0.8 M steps, σ = 0.1: 0.9 per second, nearly all of it orientation). The product
-//!   pays neither (0.04 for sitting) and grows only as the trunk both rises and tilts up;
-//!   σ = 0.1 m (Playground 1) makes the stance at IMU 0.45–0.53 m pay 45–100 %;
+//! - stand 2.0: the *product* of Playground's orientation `(0.5·x_body·v_target + 0.5)²` and
+//!   height `exp(−(z* − min(z_imu, z*))/σ)` kernels, σ = 0.1 m (their sum, kept as terms at
+//!   weight 0, has local optima on three legs and sitting on the haunches);
 //! - dof_pos_limits −0.5 and the front legs' pose −0.1 `Σ(q − q_home)²`: Playground's;
 //! - lifted_feet_contact −0.1 per front foot on the floor: Playground's scale, on the right feet;
-//! - limb_contact −1.0 per thigh or calf on the floor (legged_gym's collision scale): Playground
-//!   ends the episode there instead. Without either, a policy at 1.6 M steps sat up on its
-//!   haunches (body near vertical, IMU at ~0.27 m), which pays 0.87 + 0.77 of the 2 per second
-//!   of a stand; with it sitting pays nothing after the clip;
+//! - limb_contact −1.0 per thigh or calf on the floor (legged_gym's collision scale; Playground
+//!   ends the episode instead), so that sitting pays nothing after the clip;
 //! - the paper's regularisers, whose weights it does not publish: joint_change −0.2
-//!   `Σ(q_t − q_{t−1})²`, lin_vel −0.02 `‖v_xy‖²`, ang_vel −0.01 `‖ω‖²`, a fifth of docs/tasks.md's
-//!   starting point (1.0, 0.1, 0.05). At those, the initial policy's tumbling from the stance
-//!   (‖ω‖² ≈ 65, Σ Δq² ≈ 1 per step) costs 4.5 per second against ~0.7 earned, so the clipped
-//!   reward was zero on nearly every step and 160 k steps learnt nothing. A rise at 3 rad/s
-//!   still costs 0.09 per second of the 2 a stand earns;
-//! - termination −100 (× dt: −2 per fall, about 70 steps of a stand), added after the clip,
-//!   and episodes that start on the hind legs end when the body tilts past 45°
-//!   (`stance_lost_deg`). Without them a policy at 1.2 M steps stood higher than a zero action
-//!   but tipped within 0.1 s of reaching the stand: a fall cost only the lost future, ~2 s of
-//!   reward at γ = 0.99, and dropping onto the front feet was a zero-reward rest.
+//!   `Σ(q_t − q_{t−1})²`, lin_vel −0.02 `‖v_xy‖²`, ang_vel −0.01 `‖ω‖²`, a fifth of
+//!   docs/tasks.md's starting point, so that the initial policy's tumbling does not clip every
+//!   step's reward to zero;
+//! - termination −100 (× dt: −2 per fall), added after the clip, and episodes that start on the
+//!   hind legs end when the body tilts past 45° (`stance_lost_deg`), so that tipping over costs
+//!   more than the lost future.
+//!
+//! The runs behind each choice are in `results/handstand/NOTES.md`.
 //!
 //! Control as the other Go1 tasks: absolute targets `q_centre + s·a` through the shared robot layer
 //! (not Playground's relative `ctrl + 0.3·a`, whose action is a target *velocity* and so would
@@ -39,10 +30,8 @@
 //! stance needs `a ≈ 3` on both rear hips.
 //!
 //! Episodes start on the hind legs by default (`upright_start = 1.0`); with a smaller
-//! probability the rest start on all fours and the task includes the rise. At a 2-core budget
-//! the policy learns to balance (95 % success at 2.4 M steps, `results/handstand/`), not to
-//! rise: four runs with half the episodes on all fours sat down from there and earned nothing.
-//! Evaluate with `--set task.upright_start=0` to measure the rise.
+//! probability the rest start on all fours and the task includes the rise. Evaluate with
+//! `--set task.upright_start=0` to measure the rise.
 
 use crate::mujoco_env::Physics;
 use crate::quadruped::{JOINTS, Quadruped, dof_pos_limits, weigh, write_obs};
