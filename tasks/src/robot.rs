@@ -316,6 +316,8 @@ pub struct Robot {
     pub draw: DynamicsDraw,
     /// Actions waiting out the latency, oldest first (`latency_steps` of them).
     pending: Vec<Vec<f32>>,
+    /// The step's action after noise, reused every step.
+    action: Vec<f32>,
     /// The PD target of the last policy step and the torques of its last substep.
     pub target: Vec<f64>,
     pub torques: Vec<f64>,
@@ -380,6 +382,7 @@ impl Robot {
             target_range,
             draw,
             pending,
+            action: vec![0.0; nu],
             torques: vec![0.0; nu],
         })
     }
@@ -462,17 +465,21 @@ impl Robot {
     /// One policy step: action noise, latency, the target `centre + s·a`, then per substep the
     /// clamped PD torque and `mj_step`.
     pub fn apply(&mut self, action: &[f32]) {
-        let mut a: Vec<f32> = action.to_vec();
+        self.action.clear();
+        self.action.extend_from_slice(action);
         if self.dr.enabled && self.dr.action_noise > 0.0 {
             let noise = Normal::new(0.0, self.dr.action_noise).expect("validated sd");
-            for x in &mut a {
+            for x in &mut self.action {
                 *x += noise.sample(&mut self.sim.rng) as f32;
             }
         }
-        if !self.pending.is_empty() {
-            self.pending.push(a);
-            a = self.pending.remove(0);
+        // Latency: the oldest pending action is applied and this one joins the queue, by
+        // rotating the buffers instead of allocating.
+        if let Some(newest) = self.pending.len().checked_sub(1) {
+            self.pending.rotate_left(1);
+            std::mem::swap(&mut self.pending[newest], &mut self.action);
         }
+        let a = &self.action;
         for (j, t) in self.target.iter_mut().enumerate() {
             *t = self.action_centre[j] + self.action_scale[j] * a[j] as f64;
             if let Some(range) = &self.target_range {

@@ -634,7 +634,7 @@ impl ShadowHand {
     }
 
     fn observe(&mut self, obs: &mut [f32]) {
-        // Reused every step: the rollout's hot path allocates nothing.
+        // Reused every step, so observing allocates nothing.
         let mut values = std::mem::take(&mut self.obs_values);
         values.clear();
         for &block in self.cfg.obs_type.blocks() {

@@ -1,5 +1,5 @@
 //! Proximal Policy Optimisation, after Stable-Baselines3's `PPO` (the seed paper's Gymnasium
-//! setting), in the single-file style of CleanRL: config, rollout, GAE, update, top to bottom.
+//! setting), in the style of CleanRL: config, rollout, GAE, update, top to bottom.
 
 use crate::policy::Policy;
 use crate::seeds;
