@@ -7,7 +7,6 @@
 //! K(x)·f(x)/(‖J_f(x)‖_F + ε), so its frozen form keeps f, K and ε apart.
 
 use crate::activation::Activation;
-use crate::actor::ActorMean;
 use crate::mlp::Linear;
 use candle_core::{DType, Result, Tensor};
 
@@ -62,35 +61,4 @@ pub enum FrozenActor {
         eps: f64,
         norm_tiny: f64,
     },
-}
-
-impl ActorMean {
-    /// The network an evaluation forward computes, with its weight normalisations folded in.
-    pub fn frozen(&self) -> Result<FrozenActor> {
-        Ok(match self {
-            Self::Mlp(m) => FrozenActor::Mlp(FrozenMlp::of(&m.hidden, m.activation, &m.output)?),
-            Self::LocalSn(m) => {
-                let mlp = m.mlp();
-                let mut frozen = FrozenMlp::of(&mlp.hidden, mlp.activation, &mlp.output)?;
-                frozen.output = Dense::of(&mlp.output, Some(&m.normalized_output_weight()?))?;
-                FrozenActor::Mlp(frozen)
-            }
-            Self::LiuLipschitz(m) => {
-                let mlp = m.mlp();
-                let weights = m.normalized_weights()?;
-                let (out_w, hidden_w) = weights.split_last().expect("the output layer has a weight");
-                FrozenActor::Mlp(FrozenMlp {
-                    hidden: mlp
-                        .hidden
-                        .iter()
-                        .zip(hidden_w)
-                        .map(|(l, w)| Dense::of(l, Some(w)))
-                        .collect::<Result<_>>()?,
-                    activation: mlp.activation,
-                    output: Dense::of(&mlp.output, Some(out_w))?,
-                })
-            }
-            Self::LipsNet(m) => m.frozen()?,
-        })
-    }
 }

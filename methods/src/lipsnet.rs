@@ -306,6 +306,29 @@ impl LipsNet {
     }
 }
 
+/// LipsNet-L as an actor mean: λ·mean K² is its loss term.
+impl crate::actor::ActorNet for LipsNet {
+    fn forward(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        LipsNet::forward(self, x, train)
+    }
+
+    fn aux_loss(&self, x: &Tensor) -> Result<Option<Tensor>> {
+        LipsNet::aux_loss(self, x)
+    }
+
+    fn aux_loss_name(&self) -> &'static str {
+        "lipsnet_k_loss"
+    }
+
+    fn stats(&self, x: &Tensor) -> Result<Vec<(String, f64)>> {
+        Ok(LipsNet::stats(self, x)?.into_iter().map(|(n, v)| (n.to_string(), v)).collect())
+    }
+
+    fn frozen(&self) -> Result<FrozenActor> {
+        LipsNet::frozen(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -223,6 +223,38 @@ fn abs_row_sums(layer: &Linear) -> Result<Vec<f64>> {
     layer.weight.as_tensor().abs()?.sum(1)?.to_dtype(DType::F64)?.to_vec1::<f64>()
 }
 
+/// Liu-Lipschitz as an actor mean: λ·Π softplus(c) is its loss term, and export folds the
+/// normalised weights in.
+impl crate::actor::ActorNet for LiuLipschitz {
+    fn forward(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        LiuLipschitz::forward(self, x, train)
+    }
+
+    fn aux_loss(&self, x: &Tensor) -> Result<Option<Tensor>> {
+        LiuLipschitz::aux_loss(self, x)
+    }
+
+    fn aux_loss_name(&self) -> &'static str {
+        "liu_lipschitz_loss"
+    }
+
+    fn stats(&self, x: &Tensor) -> Result<Vec<(String, f64)>> {
+        LiuLipschitz::stats(self, x)
+    }
+
+    fn frozen(&self) -> Result<crate::frozen::FrozenActor> {
+        use crate::frozen::{Dense, FrozenActor, FrozenMlp};
+        let mlp = self.mlp();
+        let weights = self.normalized_weights()?;
+        let (out_w, hidden_w) = weights.split_last().expect("the output layer has a weight");
+        Ok(FrozenActor::Mlp(FrozenMlp {
+            hidden: mlp.hidden.iter().zip(hidden_w).map(|(l, w)| Dense::of(l, Some(w))).collect::<Result<_>>()?,
+            activation: mlp.activation,
+            output: Dense::of(&mlp.output, Some(out_w))?,
+        }))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

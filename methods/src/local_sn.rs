@@ -220,6 +220,35 @@ impl LocalSn {
     }
 }
 
+/// Local SN as an actor mean (or critic): its power-iteration vectors are checkpointed, and
+/// export folds δ·W/σ into the output layer.
+impl crate::actor::ActorNet for LocalSn {
+    fn forward(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        LocalSn::forward(self, x, train)
+    }
+
+    fn stats(&self, x: &Tensor) -> Result<Vec<(String, f64)>> {
+        Ok(LocalSn::stats(self, x)?.into_iter().map(|(n, v)| (n.to_string(), v)).collect())
+    }
+
+    fn buffers(&self) -> Vec<(&'static str, Vec<f32>)> {
+        let (u, v) = self.power_state();
+        vec![("sn_u", u), ("sn_v", v)]
+    }
+
+    fn set_buffers(&self, get: &dyn Fn(&str) -> Option<Vec<f32>>) -> Result<()> {
+        let missing = |n: &str| candle_core::Error::Msg(format!("checkpoint lacks the Local SN buffer '{n}'"));
+        self.set_power_state(get("sn_u").ok_or_else(|| missing("sn_u"))?, get("sn_v").ok_or_else(|| missing("sn_v"))?)
+    }
+
+    fn frozen(&self) -> Result<crate::frozen::FrozenActor> {
+        let mlp = self.mlp();
+        let mut frozen = crate::frozen::FrozenMlp::of(&mlp.hidden, mlp.activation, &mlp.output)?;
+        frozen.output = crate::frozen::Dense::of(&mlp.output, Some(&self.normalized_output_weight()?))?;
+        Ok(crate::frozen::FrozenActor::Mlp(frozen))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -32,6 +32,41 @@ pub enum Regularizer {
 
 impl Architecture {
     pub const ALL: [Architecture; 4] = [Self::Mlp, Self::LocalSn, Self::LiuLipschitz, Self::Lipsnet];
+
+    /// The registry of architectures: this one as an actor mean of `in_dim → out_dim`, its
+    /// parameters registered under `name`. The plain MLP's output layer starts at gain 0.01
+    /// (SB3's policy head).
+    pub fn build(
+        self,
+        ps: &mut crate::ParamStore,
+        name: &str,
+        (in_dim, out_dim): (usize, usize),
+        params: &MethodParams,
+        rng: &mut crate::Rng,
+    ) -> candle_core::Result<crate::ActorMean> {
+        use crate::ActorMean;
+        Ok(match self {
+            Self::Mlp => {
+                let c = &params.mlp;
+                ActorMean::of(crate::Mlp::new(ps, name, (in_dim, &c.hidden, out_dim), c.activation, 0.01, rng)?)
+            }
+            Self::LocalSn => {
+                ActorMean::of(crate::local_sn::LocalSn::new(ps, name, in_dim, out_dim, &params.local_sn, rng)?)
+            }
+            Self::LiuLipschitz => ActorMean::of(crate::liu_lipschitz::LiuLipschitz::new(
+                ps,
+                name,
+                in_dim,
+                out_dim,
+                &params.liu_lipschitz,
+                rng,
+            )?),
+            Self::Lipsnet => {
+                ActorMean::of(crate::lipsnet::LipsNet::new(ps, name, in_dim, out_dim, &params.lipsnet, rng)?)
+            }
+        })
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Self::Mlp => "mlp",

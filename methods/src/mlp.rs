@@ -111,3 +111,14 @@ pub fn apply_hidden(layers: &[Linear], activation: Activation, x: &Tensor) -> Re
     }
     Ok(h)
 }
+
+/// The plain MLP as an actor mean (Vanilla, CAPS, L2C2).
+impl crate::actor::ActorNet for Mlp {
+    fn forward(&self, x: &Tensor, _train: bool) -> Result<Tensor> {
+        Mlp::forward(self, x)
+    }
+
+    fn frozen(&self) -> Result<crate::frozen::FrozenActor> {
+        Ok(crate::frozen::FrozenActor::Mlp(crate::frozen::FrozenMlp::of(&self.hidden, self.activation, &self.output)?))
+    }
+}

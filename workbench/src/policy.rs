@@ -66,7 +66,7 @@ impl Policy {
     ) -> Result<Self> {
         let critic_in = critic_obs_dim.unwrap_or(obs_dim);
         let mut params = ParamStore::new();
-        let actor = ActorMean::new(&mut params, "actor", (obs_dim, act_dim), arch, method, rng)?;
+        let actor = arch.build(&mut params, "actor", (obs_dim, act_dim), method, rng)?;
         let log_std = params.add("log_std", vec![cfg.log_std_init as f32; act_dim], &[act_dim])?;
         let critic = if arch == Architecture::LocalSn && method.local_sn.critic {
             let sn = methods::local_sn::LocalSnConfig {
@@ -74,11 +74,11 @@ impl Policy {
                 activation: cfg.value_activation,
                 ..method.local_sn.clone()
             };
-            ActorMean::LocalSn(methods::local_sn::LocalSn::new(&mut params, "critic", critic_in, 1, &sn, rng)?)
+            ActorMean::of(methods::local_sn::LocalSn::new(&mut params, "critic", critic_in, 1, &sn, rng)?)
         } else {
             let mlp =
                 Mlp::new(&mut params, "critic", (critic_in, &cfg.value_hidden, 1), cfg.value_activation, 1.0, rng)?;
-            ActorMean::Mlp(mlp)
+            ActorMean::of(mlp)
         };
         let obs_norm = cfg.obs_norm.then(|| ObsNorm::new(obs_dim));
         let critic_obs_norm = critic_obs_dim.filter(|_| cfg.obs_norm).map(ObsNorm::new);
@@ -202,7 +202,9 @@ mod tests {
         method.local_sn.critic = true;
         let cfg = PpoConfig::default();
         let policy = Policy::new(3, 1, &cfg, Architecture::LocalSn, &method, &mut Rng::seed_from_u64(1)).unwrap();
-        let ActorMean::LocalSn(sn) = &policy.critic else { panic!("the critic is not spectrally normalised") };
+        let Some(sn) = policy.critic.downcast_ref::<methods::local_sn::LocalSn>() else {
+            panic!("the critic is not spectrally normalised")
+        };
         // Straight after construction (15 warm-up iterations) the output layer has norm 1.
         let w = sn.normalized_output_weight().unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
         let norm = w.iter().map(|x| (x * x) as f64).sum::<f64>().sqrt();
@@ -210,7 +212,7 @@ mod tests {
         // Without the option, and for other architectures, the critic stays a plain MLP.
         let plain =
             Policy::new(3, 1, &cfg, Architecture::LocalSn, &MethodParams::default(), &mut Rng::seed_from_u64(1));
-        assert!(matches!(plain.unwrap().critic, ActorMean::Mlp(_)));
+        assert!(plain.unwrap().critic.downcast_ref::<Mlp>().is_some());
         // Save, then load into a differently seeded policy: the critic's u, v come back.
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("p.safetensors");
