@@ -28,39 +28,84 @@ struct InspectArgs {
     rrd: Option<PathBuf>,
 }
 
+/// `workbench train`'s arguments.
+#[derive(clap::Args)]
+struct TrainArgs {
+    /// Task name (see `workbench tasks`).
+    #[arg(long)]
+    task: Option<String>,
+    /// Method name (e.g. vanilla).
+    #[arg(long)]
+    method: Option<String>,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Environment steps to train for (rounded up to whole rollouts).
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Output run directory (must not hold a run yet).
+    #[arg(long, required_unless_present = "resume")]
+    out: Option<PathBuf>,
+    /// Continue the killed run in this directory from its last checkpoint.
+    #[arg(long, conflicts_with_all = ["task", "method", "seed", "steps", "out", "config", "set", "episodes"])]
+    resume: Option<PathBuf>,
+    /// TOML file with any TrainConfig fields (see the config.toml of a run for the full set).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override a config field, e.g. --set ppo.n_steps=1024 (repeatable; applied last).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Evaluation episodes after training.
+    #[arg(long)]
+    episodes: Option<usize>,
+    #[command(flatten)]
+    inspect: InspectArgs,
+}
+
+/// `workbench bench`'s arguments.
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// A named sweep: quick (Pendulum, 8 methods, 2 seeds), gymnasium (Pendulum, Reacher, Ant and
+    /// Lunar, 8 methods, 3 seeds, 100 evaluation episodes), robotics_quick (the quadruped tasks,
+    /// Vanilla and LipsNet+L2C2, 1 seed, ~30 min, each cell also deployed), robotics (the paper's
+    /// robot table: 8 methods on velocity, handstand, imitation and the hand, 2 seeds, each
+    /// task at Vanilla's acceptance budget, deployed; results/robotics/), pareto_quick (Pendulum,
+    /// Vanilla and CAPS, L2C2, LipsNet+CAPS, LipsNet+L2C2 at 5 weights each, 2 seeds: the Pareto
+    /// fronts) or paper (every task, paper budgets, 9 seeds; meant for --backend slurm).
+    #[arg(long, conflicts_with = "sweep", required_unless_present = "sweep")]
+    preset: Option<String>,
+    /// A sweep file (TOML: methods, tasks, seeds, [budgets], eval_episodes, set, and [grid]:
+    /// axes over any config key, e.g. "params.caps.lambda_t" = [0.01, 0.1, 1.0]).
+    #[arg(long)]
+    sweep: Option<PathBuf>,
+    /// Sweep directory; running again with the same sweep skips finished cells.
+    #[arg(long)]
+    out: PathBuf,
+    /// Cells trained at once (default: one per core).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Tasks left out of the headline figures (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    exclude: Vec<String>,
+    /// Where cells run: local child processes, or a Slurm job array (one task per cell).
+    #[arg(long, default_value = "local", value_parser = ["local", "slurm"])]
+    backend: String,
+    /// With --backend slurm: wait for the array to finish, then write the report.
+    #[arg(long)]
+    wait: bool,
+    /// With --backend slurm: an extra sbatch argument (repeatable), e.g. --sbatch-arg=--partition=cpu.
+    #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
+    sbatch_args: Vec<String>,
+    /// Sm scale: paper (|FFT| of env-unit actions per episode, the seed paper's numbers) or caps (2/N·|FFT| on [-1, 1], the CAPS code's).
+    #[arg(long, value_enum, default_value_t = Convention::Paper)]
+    sm_convention: Convention,
+    #[command(flatten)]
+    inspect: InspectArgs,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Train one policy and evaluate it; writes config.toml, metrics.csv, model.safetensors, eval.json.
-    Train {
-        /// Task name (see `workbench tasks`).
-        #[arg(long)]
-        task: Option<String>,
-        /// Method name (e.g. vanilla).
-        #[arg(long)]
-        method: Option<String>,
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Environment steps to train for (rounded up to whole rollouts).
-        #[arg(long)]
-        steps: Option<usize>,
-        /// Output run directory (must not hold a run yet).
-        #[arg(long, required_unless_present = "resume")]
-        out: Option<PathBuf>,
-        /// Continue the killed run in this directory from its last checkpoint.
-        #[arg(long, conflicts_with_all = ["task", "method", "seed", "steps", "out", "config", "set", "episodes"])]
-        resume: Option<PathBuf>,
-        /// TOML file with any TrainConfig fields (see the config.toml of a run for the full set).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Override a config field, e.g. --set ppo.n_steps=1024 (repeatable; applied last).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Evaluation episodes after training.
-        #[arg(long)]
-        episodes: Option<usize>,
-        #[command(flatten)]
-        inspect: InspectArgs,
-    },
+    Train(TrainArgs),
     /// Evaluate a trained run with deterministic actions: return and Sm, mean and sd.
     Eval {
         /// Run directory written by `train`.
@@ -194,44 +239,7 @@ enum Command {
         family: String,
     },
     /// Train a sweep of methods × tasks × seeds in parallel (crash-safe: rerun to resume), then report.
-    Bench {
-        /// A named sweep: quick (Pendulum, 8 methods, 2 seeds), gymnasium (Pendulum, Reacher, Ant and
-        /// Lunar, 8 methods, 3 seeds, 100 evaluation episodes), robotics_quick (the quadruped tasks,
-        /// Vanilla and LipsNet+L2C2, 1 seed, ~30 min, each cell also deployed), robotics (the paper's
-        /// robot table: 8 methods on velocity, handstand, imitation and the hand, 2 seeds, each
-        /// task at Vanilla's acceptance budget, deployed; results/robotics/), pareto_quick (Pendulum,
-        /// Vanilla and CAPS, L2C2, LipsNet+CAPS, LipsNet+L2C2 at 5 weights each, 2 seeds: the Pareto
-        /// fronts) or paper (every task, paper budgets, 9 seeds; meant for --backend slurm).
-        #[arg(long, conflicts_with = "sweep", required_unless_present = "sweep")]
-        preset: Option<String>,
-        /// A sweep file (TOML: methods, tasks, seeds, [budgets], eval_episodes, set, and [grid]:
-        /// axes over any config key, e.g. "params.caps.lambda_t" = [0.01, 0.1, 1.0]).
-        #[arg(long)]
-        sweep: Option<PathBuf>,
-        /// Sweep directory; running again with the same sweep skips finished cells.
-        #[arg(long)]
-        out: PathBuf,
-        /// Cells trained at once (default: one per core).
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// Tasks left out of the headline figures (comma-separated).
-        #[arg(long, value_delimiter = ',')]
-        exclude: Vec<String>,
-        /// Where cells run: local child processes, or a Slurm job array (one task per cell).
-        #[arg(long, default_value = "local", value_parser = ["local", "slurm"])]
-        backend: String,
-        /// With --backend slurm: wait for the array to finish, then write the report.
-        #[arg(long)]
-        wait: bool,
-        /// With --backend slurm: an extra sbatch argument (repeatable), e.g. --sbatch-arg=--partition=cpu.
-        #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
-        sbatch_args: Vec<String>,
-        /// Sm scale: paper (|FFT| of env-unit actions per episode, the seed paper's numbers) or caps (2/N·|FFT| on [-1, 1], the CAPS code's).
-        #[arg(long, value_enum, default_value_t = Convention::Paper)]
-        sm_convention: Convention,
-        #[command(flatten)]
-        inspect: InspectArgs,
-    },
+    Bench(BenchArgs),
     /// Write the results table (report.md, results.csv, results.json, plots/) of one or more sweep directories.
     Report {
         /// Sweep directories; their cells are reported together.
@@ -277,45 +285,7 @@ fn real_main() -> Result<()> {
     }
     keep_large_buffers_in_the_heap();
     match Cli::parse().command {
-        Command::Train { resume: Some(dir), inspect, .. } => {
-            if inspect.rerun || inspect.rrd.is_some() {
-                bail!("--rerun/--rrd are not available with --resume; use `workbench view` on the finished run");
-            }
-            let summary = run::resume(&dir, true)?;
-            print_summary(&summary, false, Convention::Paper);
-        }
-        Command::Train { task, method, seed, steps, out, config, set, episodes, resume: None, inspect } => {
-            let out = out.context("--out is required")?;
-            let mut overrides = Vec::new();
-            let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
-            if let Some(t) = task {
-                overrides.push(format!("task={}", quoted(&t)));
-            }
-            if let Some(m) = method {
-                overrides.push(format!("method={}", quoted(&m)));
-            }
-            if let Some(s) = seed {
-                overrides.push(format!("seed={s}"));
-            }
-            if let Some(n) = steps {
-                overrides.push(format!("total_timesteps={n}"));
-            }
-            if let Some(k) = episodes {
-                overrides.push(format!("eval_episodes={k}"));
-            }
-            overrides.extend(set);
-            let cfg = TrainConfig::resolve(config.as_deref(), &overrides)?;
-            let summary = match open_inspector(&inspect, "workbench-train")? {
-                None => run::train(&cfg, &out, true)?,
-                Some(ins) => {
-                    let summary = train_inspected(&cfg, &out, &ins)?;
-                    inspect_episodes(&ins, &out, cfg.eval_episodes)?;
-                    summary
-                }
-            };
-            print_summary(&summary, false, Convention::Paper);
-            eprintln!("run written to {}", out.display());
-        }
+        Command::Train(args) => train_cmd(args)?,
         Command::Eval { dir, episodes, json, sm_convention, set, inspect } => {
             if episodes == 0 {
                 bail!("--episodes must be at least 1");
@@ -332,30 +302,7 @@ fn real_main() -> Result<()> {
             print_summary(&summary, json, sm_convention);
         }
         Command::Deploy { dir, episodes, json, sm_convention, set, inspect } => {
-            if episodes == 0 {
-                bail!("--episodes must be at least 1");
-            }
-            let loaded = run::load(&dir)?;
-            let cfg = workbench::config::override_deploy(&loaded.config.deploy, &set)?;
-            let (policy, trained, seed) = (&loaded.policy, &loaded.config.task, loaded.config.seed);
-            let mut summary = workbench::deploy::evaluate(policy, trained, &cfg, seed, episodes)?;
-            if let Some(mut ins) = open_inspector(&inspect, "workbench-deploy")? {
-                set_convention(&mut ins, sm_convention);
-                let (task, eps) = workbench::deploy::run(policy, trained, &cfg, seed, episodes, true)?;
-                summary.held_out = log_recorded(&ins, &task, &eps)?;
-            }
-            // Beside eval.json, where `report` finds it.
-            let path = dir.join(run::DEPLOY);
-            run::write_atomic(&path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&summary)?);
-            } else {
-                println!("held-out dynamics:");
-                print_summary(&summary.held_out, false, sm_convention);
-                println!("the training dynamics, same seeds and length:");
-                print_summary(&summary.nominal, false, sm_convention);
-                println!("written to {}", path.display());
-            }
+            deploy_cmd(&dir, episodes, json, sm_convention, &set, &inspect)?
         }
         Command::View { dir, episodes, inspect } => {
             if episodes == 0 {
@@ -366,100 +313,16 @@ fn real_main() -> Result<()> {
             let summary = inspect_episodes(&ins, &dir, episodes)?;
             print_summary(&summary, false, Convention::Paper);
         }
-        Command::Export { dir, out, check, json } => {
-            let r = workbench::export::export(&dir, &out, check)?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
-            } else {
-                let checked = match r.max_abs_error {
-                    Some(e) => format!("tract round trip on {} observations: max |Δ| = {e:.2e}", r.checked),
-                    None => "not checked (--check 0)".into(),
-                };
-                let norm = if r.obs_normalized { ", observation normaliser included" } else { "" };
-                println!(
-                    "wrote {} ({} -> {}{norm}; {} nodes, {} bytes); {checked}",
-                    r.path.display(),
-                    r.obs_dim,
-                    r.act_dim,
-                    r.nodes,
-                    r.bytes
-                );
-            }
-        }
+        Command::Export { dir, out, check, json } => export_cmd(&dir, &out, check, json)?,
         Command::Smoothness { csv, low, high, rate, json, sm_convention } => {
             smoothness_cmd(&csv, (&low, &high), rate, json, sm_convention)?
         }
         Command::Rollout { task, seed, actions, out } => rollout_cmd(&task, seed, &actions, &out)?,
         Command::Perf { task, iterations, n_envs, update_cost, methods: only, set } => {
-            let train = perf::preset_for(&task, n_envs, &set)?;
-            if update_cost {
-                let presets: Vec<&str> = if only.is_empty() {
-                    methods::method::PRESETS.iter().map(|p| p.0).collect()
-                } else {
-                    only.iter().map(String::as_str).collect()
-                };
-                let report = perf::update_costs(&train, &presets, iterations.max(1))?;
-                println!("{}", serde_json::to_string_pretty(&report)?);
-            } else {
-                let report = perf::run(&train, iterations.max(1))?;
-                println!("{}", serde_json::to_string_pretty(&report)?);
-            }
+            perf_cmd(&task, iterations, n_envs, update_cost, &only, &set)?
         }
         Command::Methods { family } => methods_cmd(&family)?,
-        Command::Bench { preset, sweep, out, jobs, exclude, backend, wait, sbatch_args, sm_convention, inspect } => {
-            let mut inspector = open_inspector(&inspect, "workbench-bench")?;
-            if let Some(ins) = &mut inspector {
-                set_convention(ins, sm_convention);
-            }
-            let sweep = match (preset, sweep) {
-                (Some(p), None) => bench::preset(&p)?,
-                (None, Some(f)) => bench::Sweep::from_file(&f)?,
-                _ => bail!("give exactly one of --preset and --sweep"),
-            };
-            if backend == "slurm" {
-                let opts = bench::SlurmOptions { wait, sbatch_args };
-                let sub = bench::submit_slurm(&sweep, &out, &opts)?;
-                match &sub.job_id {
-                    None => eprintln!("every cell of the sweep is finished; nothing to submit"),
-                    Some(id) => eprintln!("submitted job array {id}: {} cells ({})", sub.cells, sub.script.display()),
-                }
-                if wait || sub.job_id.is_none() {
-                    let rep = report::write(&out, &exclude, sm_convention)?;
-                    println!("{}", rep.markdown());
-                    let unfinished = sweep.cells().iter().filter(|c| !bench::is_complete(&c.dir(&out))).count();
-                    if unfinished > 0 {
-                        bail!("{unfinished} cells did not finish; see {}/logs", out.display());
-                    }
-                } else {
-                    eprintln!("when it finishes: workbench report {}", out.display());
-                }
-                return Ok(());
-            }
-            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            if jobs == 0 {
-                bail!("--jobs must be at least 1");
-            }
-            let cells = sweep.cells().len();
-            eprintln!("sweep: {cells} cells into {} ({jobs} at a time)", out.display());
-            let outcome = bench::run(&sweep, &out, jobs, true)?;
-            eprintln!(
-                "{} cells done now, {} were already done, {} failed",
-                outcome.completed,
-                outcome.skipped,
-                outcome.failed.len()
-            );
-            for (cell, e) in &outcome.failed {
-                eprintln!("  failed: {}: {e}", cell.label());
-            }
-            let rep = report::write(&out, &exclude, sm_convention)?;
-            println!("{}", rep.markdown());
-            if let Some(ins) = &inspector {
-                inspect_sweep(ins, &out)?;
-            }
-            if !outcome.failed.is_empty() {
-                bail!("{} cells failed; rerun the same command to retry them", outcome.failed.len());
-            }
-        }
+        Command::Bench(args) => bench_cmd(args)?,
         Command::Report { dirs, out, exclude, sm_convention } => {
             let out = match (out, dirs.as_slice()) {
                 (Some(o), _) => o,
@@ -475,22 +338,212 @@ fn real_main() -> Result<()> {
             let cfg = TrainConfig::from_toml(&text, &config.display().to_string())?;
             bench::train_cell(&cfg, &out)?;
         }
-        Command::Tasks => {
-            println!("{:<10} {:>4} {:>4} {:>8} {:>6}  reference / summary", "task", "obs", "act", "dt [s]", "steps");
-            for info in tasks::registry() {
-                let spec = (info.make)(&tasks::TaskParams::named(info.name))?.spec().clone();
-                println!(
-                    "{:<10} {:>4} {:>4} {:>8.4} {:>6}  {}: {}",
-                    info.name,
-                    spec.obs_dim(),
-                    spec.act_dim(),
-                    spec.control_dt,
-                    spec.max_episode_steps,
-                    info.reference,
-                    info.summary
-                );
-            }
+        Command::Tasks => tasks_cmd()?,
+    }
+    Ok(())
+}
+
+/// `workbench deploy`: the held-out dynamics beside the nominal ones, written to `deploy.json`.
+fn deploy_cmd(
+    dir: &Path,
+    episodes: usize,
+    json: bool,
+    sm_convention: Convention,
+    set: &[String],
+    inspect: &InspectArgs,
+) -> Result<()> {
+    if episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let loaded = run::load(&dir)?;
+    let cfg = workbench::config::override_deploy(&loaded.config.deploy, &set)?;
+    let (policy, trained, seed) = (&loaded.policy, &loaded.config.task, loaded.config.seed);
+    let mut summary = workbench::deploy::evaluate(policy, trained, &cfg, seed, episodes)?;
+    if let Some(mut ins) = open_inspector(&inspect, "workbench-deploy")? {
+        set_convention(&mut ins, sm_convention);
+        let (task, eps) = workbench::deploy::run(policy, trained, &cfg, seed, episodes, true)?;
+        summary.held_out = log_recorded(&ins, &task, &eps)?;
+    }
+    // Beside eval.json, where `report` finds it.
+    let path = dir.join(run::DEPLOY);
+    run::write_atomic(&path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!("held-out dynamics:");
+        print_summary(&summary.held_out, false, sm_convention);
+        println!("the training dynamics, same seeds and length:");
+        print_summary(&summary.nominal, false, sm_convention);
+        println!("written to {}", path.display());
+    }
+    Ok(())
+}
+
+/// `workbench export`: the ONNX file, checked with tract.
+fn export_cmd(dir: &Path, out: &Path, check: usize, json: bool) -> Result<()> {
+    let r = workbench::export::export(&dir, &out, check)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        let checked = match r.max_abs_error {
+            Some(e) => format!("tract round trip on {} observations: max |Δ| = {e:.2e}", r.checked),
+            None => "not checked (--check 0)".into(),
+        };
+        let norm = if r.obs_normalized { ", observation normaliser included" } else { "" };
+        println!(
+            "wrote {} ({} -> {}{norm}; {} nodes, {} bytes); {checked}",
+            r.path.display(),
+            r.obs_dim,
+            r.act_dim,
+            r.nodes,
+            r.bytes
+        );
+    }
+    Ok(())
+}
+
+/// `workbench perf`: the training loop against raw physics, or each method's update cost.
+fn perf_cmd(
+    task: &str,
+    iterations: usize,
+    n_envs: Option<usize>,
+    update_cost: bool,
+    only: &[String],
+    set: &[String],
+) -> Result<()> {
+    let train = perf::preset_for(&task, n_envs, &set)?;
+    if update_cost {
+        let presets: Vec<&str> = if only.is_empty() {
+            methods::method::PRESETS.iter().map(|p| p.0).collect()
+        } else {
+            only.iter().map(String::as_str).collect()
+        };
+        let report = perf::update_costs(&train, &presets, iterations.max(1))?;
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        let report = perf::run(&train, iterations.max(1))?;
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    }
+    Ok(())
+}
+
+/// `workbench tasks`: the registry, a line per task.
+fn tasks_cmd() -> Result<()> {
+    println!("{:<10} {:>4} {:>4} {:>8} {:>6}  reference / summary", "task", "obs", "act", "dt [s]", "steps");
+    for info in tasks::registry() {
+        let spec = (info.make)(&tasks::TaskParams::named(info.name))?.spec().clone();
+        println!(
+            "{:<10} {:>4} {:>4} {:>8.4} {:>6}  {}: {}",
+            info.name,
+            spec.obs_dim(),
+            spec.act_dim(),
+            spec.control_dt,
+            spec.max_episode_steps,
+            info.reference,
+            info.summary
+        );
+    }
+    Ok(())
+}
+
+/// `workbench train`: a new run, or `--resume` of a killed one.
+fn train_cmd(args: TrainArgs) -> Result<()> {
+    let TrainArgs { task, method, seed, steps, out, resume, config, set, episodes, inspect } = args;
+    if let Some(dir) = resume {
+        if inspect.rerun || inspect.rrd.is_some() {
+            bail!("--rerun/--rrd are not available with --resume; use `workbench view` on the finished run");
         }
+        let summary = run::resume(&dir, true)?;
+        print_summary(&summary, false, Convention::Paper);
+        return Ok(());
+    }
+    let out = out.context("--out is required")?;
+    let mut overrides = Vec::new();
+    let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
+    if let Some(t) = task {
+        overrides.push(format!("task={}", quoted(&t)));
+    }
+    if let Some(m) = method {
+        overrides.push(format!("method={}", quoted(&m)));
+    }
+    if let Some(s) = seed {
+        overrides.push(format!("seed={s}"));
+    }
+    if let Some(n) = steps {
+        overrides.push(format!("total_timesteps={n}"));
+    }
+    if let Some(k) = episodes {
+        overrides.push(format!("eval_episodes={k}"));
+    }
+    overrides.extend(set);
+    let cfg = TrainConfig::resolve(config.as_deref(), &overrides)?;
+    let summary = match open_inspector(&inspect, "workbench-train")? {
+        None => run::train(&cfg, &out, true)?,
+        Some(ins) => {
+            let summary = train_inspected(&cfg, &out, &ins)?;
+            inspect_episodes(&ins, &out, cfg.eval_episodes)?;
+            summary
+        }
+    };
+    print_summary(&summary, false, Convention::Paper);
+    eprintln!("run written to {}", out.display());
+    Ok(())
+}
+
+/// `workbench bench`: a sweep, locally or as a Slurm job array, then its report.
+fn bench_cmd(args: BenchArgs) -> Result<()> {
+    let BenchArgs { preset, sweep, out, jobs, exclude, backend, wait, sbatch_args, sm_convention, inspect } = args;
+    let mut inspector = open_inspector(&inspect, "workbench-bench")?;
+    if let Some(ins) = &mut inspector {
+        set_convention(ins, sm_convention);
+    }
+    let sweep = match (preset, sweep) {
+        (Some(p), None) => bench::preset(&p)?,
+        (None, Some(f)) => bench::Sweep::from_file(&f)?,
+        _ => bail!("give exactly one of --preset and --sweep"),
+    };
+    if backend == "slurm" {
+        let opts = bench::SlurmOptions { wait, sbatch_args };
+        let sub = bench::submit_slurm(&sweep, &out, &opts)?;
+        match &sub.job_id {
+            None => eprintln!("every cell of the sweep is finished; nothing to submit"),
+            Some(id) => eprintln!("submitted job array {id}: {} cells ({})", sub.cells, sub.script.display()),
+        }
+        if wait || sub.job_id.is_none() {
+            let rep = report::write(&out, &exclude, sm_convention)?;
+            println!("{}", rep.markdown());
+            let unfinished = sweep.cells().iter().filter(|c| !bench::is_complete(&c.dir(&out))).count();
+            if unfinished > 0 {
+                bail!("{unfinished} cells did not finish; see {}/logs", out.display());
+            }
+        } else {
+            eprintln!("when it finishes: workbench report {}", out.display());
+        }
+        return Ok(());
+    }
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if jobs == 0 {
+        bail!("--jobs must be at least 1");
+    }
+    let cells = sweep.cells().len();
+    eprintln!("sweep: {cells} cells into {} ({jobs} at a time)", out.display());
+    let outcome = bench::run(&sweep, &out, jobs, true)?;
+    eprintln!(
+        "{} cells done now, {} were already done, {} failed",
+        outcome.completed,
+        outcome.skipped,
+        outcome.failed.len()
+    );
+    for (cell, e) in &outcome.failed {
+        eprintln!("  failed: {}: {e}", cell.label());
+    }
+    let rep = report::write(&out, &exclude, sm_convention)?;
+    println!("{}", rep.markdown());
+    if let Some(ins) = &inspector {
+        inspect_sweep(ins, &out)?;
+    }
+    if !outcome.failed.is_empty() {
+        bail!("{} cells failed; rerun the same command to retry them", outcome.failed.len());
     }
     Ok(())
 }
