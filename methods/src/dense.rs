@@ -43,6 +43,8 @@ pub(crate) trait Real:
     + std::ops::Add<Output = Self>
     + std::ops::Sub<Output = Self>
     + std::ops::Mul<Output = Self>
+    + std::ops::AddAssign
+    + std::ops::MulAssign
     + 'static
 {
     const ZERO: Self;
@@ -131,9 +133,9 @@ fn scale_by_derivative<T: Real>(act: Activation, g: &mut [T], y: &[T]) {
     let pairs = g.iter_mut().zip(y);
     // One loop per activation, so that each vectorises.
     match act {
-        Activation::Tanh => pairs.for_each(|(g, y)| *g = *g * derivative_from_output(Activation::Tanh, *y)),
-        Activation::Relu => pairs.for_each(|(g, y)| *g = *g * derivative_from_output(Activation::Relu, *y)),
-        Activation::Elu => pairs.for_each(|(g, y)| *g = *g * derivative_from_output(Activation::Elu, *y)),
+        Activation::Tanh => pairs.for_each(|(g, y)| *g *= derivative_from_output(Activation::Tanh, *y)),
+        Activation::Relu => pairs.for_each(|(g, y)| *g *= derivative_from_output(Activation::Relu, *y)),
+        Activation::Elu => pairs.for_each(|(g, y)| *g *= derivative_from_output(Activation::Elu, *y)),
     }
 }
 
@@ -510,7 +512,7 @@ fn column_sum<T: Real + candle_core::WithDType>(s: &CpuStorage, l: &Layout) -> R
     let (_, cols) = l.shape().dims2()?;
     let mut acc = vec![T::ZERO; cols];
     for row in slice::<T>(s, l, "∂z")?.chunks_exact(cols.max(1)) {
-        acc.iter_mut().zip(row).for_each(|(a, v)| *a = *a + *v);
+        acc.iter_mut().zip(row).for_each(|(a, v)| *a += *v);
     }
     Ok((acc, Shape::from(cols)))
 }

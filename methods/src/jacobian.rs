@@ -146,7 +146,7 @@ fn derivatives<T: Real>(act: Activation, z: &[T], d1: &mut [T], d2: &mut [T]) {
 fn scale_rows<T: Real>(rows: &mut [T], d: &[T], out: usize, h: usize) {
     for (sample, d) in rows.chunks_mut(out * h).zip(d.chunks(h)) {
         for row in sample.chunks_mut(h) {
-            row.iter_mut().zip(d).for_each(|(v, d)| *v = *v * *d);
+            row.iter_mut().zip(d).for_each(|(v, d)| *v *= *d);
         }
     }
 }
@@ -224,7 +224,7 @@ impl<T: Real + WithDType> JacobianNorm<T> {
         over_samples(&mut upstream, per, &mut [], 0, |first, chunk, _| {
             for (i, sample) in chunk.chunks_mut(per).enumerate() {
                 let coef = grad[first + i] / saved.norm[first + i];
-                sample.iter_mut().for_each(|v| *v = *v * coef);
+                sample.iter_mut().for_each(|v| *v *= coef);
             }
         });
         let w_out = &w[self.weight_offset(m)..];
@@ -254,11 +254,11 @@ impl<T: Real + WithDType> JacobianNorm<T> {
                             None => &w_out[o * h_out..][..h_out],
                         };
                         for k in 0..h_out {
-                            dz[k] = dz[k] + row[k] * g_row[k];
-                            row[k] = row[k] * d1[k];
+                            dz[k] += row[k] * g_row[k];
+                            row[k] *= d1[k];
                         }
                     }
-                    dz.iter_mut().zip(d2).for_each(|(v, d2)| *v = *v * *d2);
+                    dz.iter_mut().zip(d2).for_each(|(v, d2)| *v *= *d2);
                 }
             });
             dz_layers.push(dz);
@@ -268,7 +268,7 @@ impl<T: Real + WithDType> JacobianNorm<T> {
         let h_last = self.sizes[m];
         let dw_out = &mut dw[self.weight_offset(m)..];
         for sample in upstream.chunks(out * h_last) {
-            dw_out.iter_mut().zip(sample).for_each(|(a, v)| *a = *a + *v);
+            dw_out.iter_mut().zip(sample).for_each(|(a, v)| *a += *v);
         }
         // ∂z in z's layout: the layers' column blocks side by side.
         let z_width: usize = self.sizes[1..=m].iter().sum();

@@ -82,6 +82,40 @@ impl Adam {
     }
 }
 
+/// One Adam update of a variable's values in place (no copy of the parameters out and back).
+struct AdamStep<'a> {
+    grad: &'a [f32],
+    moments: std::cell::RefCell<(&'a mut Vec<f32>, &'a mut Vec<f32>)>,
+    scale: f32,
+    betas: (f32, f32),
+    step_size: f32,
+    bias2_sqrt: f32,
+    eps: f32,
+}
+
+impl candle_core::InplaceOp1 for AdamStep<'_> {
+    fn name(&self) -> &'static str {
+        "adam-step"
+    }
+
+    fn cpu_fwd(&self, storage: &mut candle_core::CpuStorage, layout: &candle_core::Layout) -> Result<()> {
+        let candle_core::CpuStorage::F32(data) = storage else { candle_core::bail!("Adam updates f32 variables only") };
+        let Some((start, end)) = layout.contiguous_offsets() else {
+            candle_core::bail!("Adam: a variable is not contiguous")
+        };
+        let theta = &mut data[start..end];
+        let (m, v) = &mut *self.moments.borrow_mut();
+        let (b1, b2) = self.betas;
+        for (((p, gi), m), v) in theta.iter_mut().zip(self.grad).zip(m.iter_mut()).zip(v.iter_mut()) {
+            let gi = gi * self.scale;
+            *m = b1 * *m + (1.0 - b1) * gi;
+            *v = b2 * *v + (1.0 - b2) * gi * gi;
+            *p -= self.step_size * *m / (v.sqrt() / self.bias2_sqrt + self.eps);
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,39 +148,5 @@ mod tests {
         assert!((got[0] - want[0] as f32).abs() < 1e-6 && (got[1] - want[1] as f32).abs() < 1e-6, "{got:?}");
         let (m, _) = opt.moments();
         assert!((m[0][0] - 0.06).abs() < 1e-7, "moments hold the clipped gradient");
-    }
-}
-
-/// One Adam update of a variable's values in place (no copy of the parameters out and back).
-struct AdamStep<'a> {
-    grad: &'a [f32],
-    moments: std::cell::RefCell<(&'a mut Vec<f32>, &'a mut Vec<f32>)>,
-    scale: f32,
-    betas: (f32, f32),
-    step_size: f32,
-    bias2_sqrt: f32,
-    eps: f32,
-}
-
-impl candle_core::InplaceOp1 for AdamStep<'_> {
-    fn name(&self) -> &'static str {
-        "adam-step"
-    }
-
-    fn cpu_fwd(&self, storage: &mut candle_core::CpuStorage, layout: &candle_core::Layout) -> Result<()> {
-        let candle_core::CpuStorage::F32(data) = storage else { candle_core::bail!("Adam updates f32 variables only") };
-        let Some((start, end)) = layout.contiguous_offsets() else {
-            candle_core::bail!("Adam: a variable is not contiguous")
-        };
-        let theta = &mut data[start..end];
-        let (m, v) = &mut *self.moments.borrow_mut();
-        let (b1, b2) = self.betas;
-        for (((p, gi), m), v) in theta.iter_mut().zip(self.grad).zip(m.iter_mut()).zip(v.iter_mut()) {
-            let gi = gi * self.scale;
-            *m = b1 * *m + (1.0 - b1) * gi;
-            *v = b2 * *v + (1.0 - b2) * gi * gi;
-            *p -= self.step_size * *m / (v.sqrt() / self.bias2_sqrt + self.eps);
-        }
-        Ok(())
     }
 }

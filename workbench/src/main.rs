@@ -355,11 +355,11 @@ fn deploy_cmd(
     if episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let loaded = run::load(&dir)?;
-    let cfg = workbench::config::override_deploy(&loaded.config.deploy, &set)?;
+    let loaded = run::load(dir)?;
+    let cfg = workbench::config::override_deploy(&loaded.config.deploy, set)?;
     let (policy, trained, seed) = (&loaded.policy, &loaded.config.task, loaded.config.seed);
     let mut summary = workbench::deploy::evaluate(policy, trained, &cfg, seed, episodes)?;
-    if let Some(mut ins) = open_inspector(&inspect, "workbench-deploy")? {
+    if let Some(mut ins) = open_inspector(inspect, "workbench-deploy")? {
         set_convention(&mut ins, sm_convention);
         let (task, eps) = workbench::deploy::run(policy, trained, &cfg, seed, episodes, true)?;
         summary.held_out = log_recorded(&ins, &task, &eps)?;
@@ -381,7 +381,7 @@ fn deploy_cmd(
 
 /// `workbench export`: the ONNX file, checked with tract.
 fn export_cmd(dir: &Path, out: &Path, check: usize, json: bool) -> Result<()> {
-    let r = workbench::export::export(&dir, &out, check)?;
+    let r = workbench::export::export(dir, out, check)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
@@ -411,7 +411,7 @@ fn perf_cmd(
     only: &[String],
     set: &[String],
 ) -> Result<()> {
-    let train = perf::preset_for(&task, n_envs, &set)?;
+    let train = perf::preset_for(task, n_envs, set)?;
     if update_cost {
         let presets: Vec<&str> = if only.is_empty() {
             methods::method::PRESETS.iter().map(|p| p.0).collect()
