@@ -646,6 +646,14 @@ pub fn submit_slurm(sweep: &Sweep, dir: &Path, opts: &SlurmOptions) -> Result<Sl
     if cells.is_empty() {
         return Ok(SlurmSubmission { job_id: None, cells: 0, script });
     }
+    // The table is tab-separated, one line per cell, so no path may hold a tab or a line break.
+    if dir.to_str().is_none_or(|d| d.contains(['\t', '\n', '\r'])) {
+        bail!(
+            "the sweep directory {} has a tab, a line break or non-UTF-8 bytes in its path, which the Slurm array \
+             script cannot pass on; choose another --out",
+            dir.display()
+        );
+    }
     let mut table = String::new();
     for (i, cell) in cells.iter().enumerate() {
         let cfg_path = slurm.join("cells").join(format!("{i}.toml"));
@@ -654,27 +662,10 @@ pub fn submit_slurm(sweep: &Sweep, dir: &Path, opts: &SlurmOptions) -> Result<Sl
     }
     crate::run::write_atomic(&slurm.join("cells.tsv"), table.as_bytes())?;
     let exe = std::env::current_exe().context("cannot locate the workbench executable")?;
-    let text = format!(
-        r#"#!/bin/bash
-# A workbench sweep: one array task per unfinished cell (written by `workbench bench --backend slurm`).
-#SBATCH --job-name=workbench-sweep
-#SBATCH --array=0-{last}
-#SBATCH --ntasks=1
-#SBATCH --cpus-per-task=1
-#SBATCH --output={logs}/slurm-%A_%a.log
-set -euo pipefail
-line=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" {table})
-IFS=$'	' read -r index config out <<< "$line"
-exec {exe} cell --config "$config" --out "$out"
-"#,
-        last = cells.len() - 1,
-        logs = dir.join("logs").display(),
-        table = slurm.join("cells.tsv").display(),
-        exe = exe.display(),
-    );
+    let text = array_script(cells.len(), &slurm.join("cells.tsv"), &exe)?;
     crate::run::write_atomic(&script, text.as_bytes())?;
     let mut cmd = Command::new("sbatch");
-    cmd.arg("--parsable");
+    cmd.arg("--parsable").arg(format!("--output={}/slurm-%A_%a.log", dir.join("logs").display()));
     if opts.wait {
         cmd.arg("--wait");
     }
@@ -692,6 +683,33 @@ exec {exe} cell --config "$config" --out "$out"
         );
     }
     Ok(SlurmSubmission { job_id, cells: cells.len(), script })
+}
+
+/// The job array script: `cells` array tasks, task i running `exe cell` on line i + 1 of the
+/// tab-separated `table` (index, config, cell directory).
+fn array_script(cells: usize, table: &Path, exe: &Path) -> Result<String> {
+    // Every path enters bash single-quoted, so spaces, quotes and `$(…)` in it stay text.
+    let quoted = |p: &Path| -> Result<String> {
+        let text = p.to_str().with_context(|| format!("{} is not UTF-8", p.display()))?;
+        Ok(shlex::try_quote(text).with_context(|| format!("cannot quote {} for bash", p.display()))?.into_owned())
+    };
+    Ok(format!(
+        r#"#!/bin/bash
+# A workbench sweep: one array task per unfinished cell (written by `workbench bench --backend slurm`).
+#SBATCH --job-name=workbench-sweep
+#SBATCH --array=0-{last}
+#SBATCH --ntasks=1
+#SBATCH --cpus-per-task=1
+# (--output is given to sbatch on its command line: #SBATCH lines cannot quote a path.)
+set -euo pipefail
+line=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" {table})
+IFS=$'	' read -r index config out <<< "$line"
+exec {exe} cell --config "$config" --out "$out"
+"#,
+        last = cells.saturating_sub(1),
+        table = quoted(table)?,
+        exe = quoted(exe)?,
+    ))
 }
 
 /// Record the sweep in `dir/sweep.toml`, refusing a directory that holds another sweep.
@@ -862,6 +880,37 @@ mod tests {
         // The sweep file committed beside the robot table is this preset.
         let text = include_str!("../../results/robotics/robotics.toml");
         assert_eq!(toml::from_str::<Sweep>(text).unwrap(), r);
+    }
+
+    /// Paths with spaces, quotes and `$(…)` reach the cell process as text, never as shell.
+    #[test]
+    fn the_array_script_passes_hostile_paths_as_text() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("a b$(touch pwned)it's");
+        std::fs::create_dir_all(&dir).unwrap();
+        let (config, out) = (dir.join("0.toml"), dir.join("cells/x/s0"));
+        let table = dir.join("cells.tsv");
+        std::fs::write(&table, format!("0\t{}\t{}\n", config.display(), out.display())).unwrap();
+        // A stand-in for the workbench that records its arguments, one per line.
+        let exe = dir.join("fake wb$(touch pwned2)");
+        let args = tmp.path().join("args.txt");
+        std::fs::write(&exe, format!("#!/bin/bash\nprintf '%s\\n' \"$@\" > '{}'\n", args.display())).unwrap();
+        std::process::Command::new("chmod").arg("+x").arg(&exe).status().unwrap();
+        let script = dir.join("array.sbatch");
+        std::fs::write(&script, array_script(1, &table, &exe).unwrap()).unwrap();
+        let status = std::process::Command::new("bash")
+            .arg(&script)
+            .env("SLURM_ARRAY_TASK_ID", "0")
+            .current_dir(tmp.path())
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let got = std::fs::read_to_string(&args).unwrap();
+        let want = format!("cell\n--config\n{}\n--out\n{}\n", config.display(), out.display());
+        assert_eq!(got, want);
+        for name in ["pwned", "pwned2"] {
+            assert!(!tmp.path().join(name).exists() && !dir.join(name).exists(), "{name} was created");
+        }
     }
 
     #[test]

@@ -27,12 +27,30 @@ pub const CHECKPOINT: &str = "checkpoint";
 /// Domain-randomisation draws, one row per training episode: iteration it began in, env, values.
 pub const DRAWS: &str = "randomization.csv";
 
-/// Write `contents` to `path` atomically (temporary file in the same folder, then rename).
+/// Write `contents` to `path` atomically and durably: a temporary file in the same folder,
+/// synced, renamed into place, then the folder synced (SQLite's order), so that after a crash or
+/// a power loss `path` holds either its old bytes or all of the new ones.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     let tmp = path.with_extension(format!("{}.partial", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
-    std::fs::write(&tmp, contents).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} into place", path.display()))?;
-    Ok(())
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        std::io::Write::write_all(&mut f, contents)?;
+        f.sync_all()
+    });
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e).with_context(|| format!("cannot write {}", tmp.display()));
+    }
+    move_into_place(&tmp, path)
+}
+
+/// Rename the synced file `tmp` onto `path` and sync their folder, so that the rename survives a
+/// power loss.
+pub fn move_into_place(tmp: &Path, path: &Path) -> Result<()> {
+    std::fs::rename(tmp, path).with_context(|| format!("cannot move {} into place", path.display()))?;
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::File::open(dir)
+        .and_then(|d| d.sync_all())
+        .with_context(|| format!("cannot sync the folder {}", dir.display()))
 }
 
 /// Appends one CSV row per iteration; the header comes from the first row's field names.
@@ -264,8 +282,8 @@ fn train_from(
 fn save_model(policy: &Policy, path: &Path) -> Result<()> {
     let tmp = path.with_extension("safetensors.partial");
     policy.save(&tmp)?;
-    std::fs::rename(&tmp, path)?;
-    Ok(())
+    std::fs::File::open(&tmp).and_then(|f| f.sync_all()).with_context(|| format!("cannot sync {}", tmp.display()))?;
+    move_into_place(&tmp, path)
 }
 
 /// A finished run loaded back: its configuration and policy.
