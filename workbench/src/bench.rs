@@ -540,6 +540,9 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
         return Ok(());
     }
     let name = final_dir.file_name().and_then(|n| n.to_str()).context("cell directory name")?;
+    // A Slurm array task (or a direct call) may be the first to write under this folder.
+    let parent = final_dir.parent().context("a cell directory has a parent")?;
+    std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
     let lock_path = final_dir.with_file_name(format!("{name}.lock"));
     let Some(lock) = CellLock::try_acquire(&lock_path)? else {
         bail!(
