@@ -12,7 +12,6 @@ use crate::config::TrainConfig;
 use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
-use sha2::Digest;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -575,12 +574,6 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
             serde_json::to_string_pretty(&summary)?.as_bytes(),
         )?;
     }
-    let weights = std::fs::read(partial.join(crate::run::MODEL))?;
-    let hash: String = sha2::Sha256::digest(&weights).iter().map(|b| format!("{b:02x}")).collect();
-    crate::run::write_atomic(
-        &partial.join(crate::run::MODEL_SHA256),
-        format!("{hash}  {}\n", crate::run::MODEL).as_bytes(),
-    )?;
     if final_dir.exists() && !is_complete(final_dir) {
         std::fs::remove_dir_all(final_dir)?;
     }

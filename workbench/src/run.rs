@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 pub const CONFIG: &str = "config.toml";
 pub const METRICS: &str = "metrics.csv";
 pub const MODEL: &str = "model.safetensors";
-/// `sha256sum`'s line for [`MODEL`], written when a sweep cell finishes.
+/// `sha256sum`'s line for [`MODEL`], written beside it; [`load`] checks it.
 pub const MODEL_SHA256: &str = "model.sha256";
 pub const EVAL: &str = "eval.json";
 /// `workbench deploy`'s summary (held-out dynamics), when it has been run.
@@ -279,11 +279,38 @@ fn train_from(
     Ok(summary)
 }
 
+/// The weights, then `sha256sum`'s line for them beside ([`MODEL_SHA256`]), which [`load`]
+/// checks: a damaged file is refused, not evaluated or exported.
 fn save_model(policy: &Policy, path: &Path) -> Result<()> {
     let tmp = path.with_extension("safetensors.partial");
     policy.save(&tmp)?;
     std::fs::File::open(&tmp).and_then(|f| f.sync_all()).with_context(|| format!("cannot sync {}", tmp.display()))?;
-    move_into_place(&tmp, path)
+    let hash = sha256_hex(&std::fs::read(&tmp)?);
+    move_into_place(&tmp, path)?;
+    write_atomic(&path.with_file_name(MODEL_SHA256), format!("{hash}  {MODEL}\n").as_bytes())
+}
+
+/// The lower-case hex sha256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Refuse `dir`'s weights if they do not match the hash written with them (runs from before
+/// the hash have none, and are read as they are).
+fn verify_model(dir: &Path) -> Result<()> {
+    let Ok(line) = std::fs::read_to_string(dir.join(MODEL_SHA256)) else { return Ok(()) };
+    let recorded = line.split_whitespace().next().unwrap_or_default();
+    let actual = sha256_hex(&std::fs::read(dir.join(MODEL))?);
+    if recorded != actual {
+        bail!(
+            "{} does not match the sha256 recorded in {} when it was written: the weights are damaged. \
+             Train the run again (in a sweep: delete the cell folder and run the same bench command)",
+            dir.join(MODEL).display(),
+            dir.join(MODEL_SHA256).display()
+        );
+    }
+    Ok(())
 }
 
 /// A finished run loaded back: its configuration and policy.
@@ -304,6 +331,7 @@ pub fn load(dir: &Path) -> Result<LoadedRun> {
     if !model.exists() {
         bail!("{} has no {MODEL}: the run did not finish", dir.display());
     }
+    verify_model(dir)?;
     let spec = tasks::make_with(&config.task)?.spec().clone();
     // The initial weights are overwritten by the checkpoint; the seed only fixes the shapes.
     let (method, _) = config.resolved_method()?;

@@ -189,3 +189,36 @@ fn every_command_has_help_and_tasks_lists_the_registry() {
     assert!(text.contains("pendulum") && text.contains("reacher") && text.contains("ant"));
     assert!(text.lines().any(|l| l.starts_with("ant") && l.contains(" 27 ") && l.contains(" 8 ")), "{text}");
 }
+
+/// One flipped byte in the weights is refused by every command that reads them, by name, instead
+/// of giving other numbers or an ONNX file of the damaged weights.
+#[test]
+fn damaged_weights_are_refused_by_eval_and_export() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let out_s = out.display().to_string();
+    let o = wb(&[
+        "train",
+        "--task",
+        "pendulum",
+        "--steps",
+        "256",
+        "--set",
+        "ppo.n_steps=256",
+        "--episodes",
+        "1",
+        "--out",
+        &out_s,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(wb(&["eval", &out_s, "--episodes", "1"]).status.success(), "the intact run evaluates");
+    let model = out.join("model.safetensors");
+    let mut bytes = std::fs::read(&model).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x01; // inside the last weight's data
+    std::fs::write(&model, bytes).unwrap();
+    assert_fails_with(&wb(&["eval", &out_s, "--episodes", "1"]), "does not match the sha256");
+    let onnx = tmp.path().join("p.onnx");
+    assert_fails_with(&wb(&["export", &out_s, "--out", onnx.to_str().unwrap()]), "does not match the sha256");
+    assert!(!onnx.exists(), "no ONNX file of the damaged weights");
+}
