@@ -104,7 +104,7 @@ struct BenchArgs {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Train one policy and evaluate it; writes config.toml, metrics.csv, model.safetensors, eval.json.
+    /// Train one policy and evaluate it; writes config.toml, metrics.csv, model.safetensors (and its model.sha256, checked on every load), eval.json.
     Train(TrainArgs),
     /// Evaluate a trained run with deterministic actions: return and Sm, mean and sd.
     Eval {
