@@ -409,6 +409,12 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
     let cells = sweep.cells();
     remove_stale_partials(&cells, dir);
     let (done, mut todo): (Vec<Cell>, Vec<Cell>) = cells.into_iter().partition(|c| is_complete(&c.dir(dir)));
+    for cell in todo.iter().filter(|c| c.dir(dir).exists()) {
+        eprintln!(
+            "{}: damaged (eval.json does not read back, or the weights do not match their sha256); training it again",
+            cell.label()
+        );
+    }
     // Every cell of the first seed before any of the next: an unfinished sweep then has whole
     // seeds of the table.
     todo.sort_by_key(|c| c.seed);
@@ -480,12 +486,19 @@ fn remove_stale_partials(cells: &[Cell], dir: &Path) {
     }
 }
 
-/// A cell directory that exists holds a finished run (it is renamed into place at the end):
-/// its evaluation, and its weights or their hash (a results folder in git keeps the hash and
-/// leaves most weights out).
+/// A cell directory holds a finished run (it is renamed into place at the end) when its
+/// evaluation reads back and its weights match their hash, or only the hash is there (a results
+/// folder in git keeps the hash and leaves most weights out). A damaged cell is not finished:
+/// `bench` trains it again and `report` lists it as missing.
 pub fn is_complete(cell_dir: &Path) -> bool {
-    cell_dir.join(crate::run::EVAL).is_file()
-        && (cell_dir.join(crate::run::MODEL).is_file() || cell_dir.join(crate::run::MODEL_SHA256).is_file())
+    let eval = std::fs::read_to_string(cell_dir.join(crate::run::EVAL));
+    let eval_reads = eval.is_ok_and(|text| serde_json::from_str::<crate::EvalSummary>(&text).is_ok());
+    let weights = if cell_dir.join(crate::run::MODEL).is_file() {
+        crate::run::verify_model(cell_dir).is_ok()
+    } else {
+        cell_dir.join(crate::run::MODEL_SHA256).is_file()
+    };
+    eval_reads && weights
 }
 
 /// Train one cell in a child process; returns a one-line summary.

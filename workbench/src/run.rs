@@ -298,7 +298,7 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 
 /// Refuse `dir`'s weights if they do not match the hash written with them (runs from before
 /// the hash have none, and are read as they are).
-fn verify_model(dir: &Path) -> Result<()> {
+pub(crate) fn verify_model(dir: &Path) -> Result<()> {
     let Ok(line) = std::fs::read_to_string(dir.join(MODEL_SHA256)) else { return Ok(()) };
     let recorded = line.split_whitespace().next().unwrap_or_default();
     let actual = sha256_hex(&std::fs::read(dir.join(MODEL))?);

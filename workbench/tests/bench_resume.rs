@@ -175,3 +175,28 @@ fn a_cell_killed_mid_training_resumes_from_its_checkpoint_bitwise() {
     assert!(bench(&sweep, &killed).status().unwrap().success());
     assert!(!killed.join("cells/pendulum/vanilla/s0/model.safetensors").exists(), "the cell was trained again");
 }
+
+#[test]
+fn a_damaged_finished_cell_is_trained_again_to_the_same_bytes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep.toml");
+    std::fs::write(&sweep, ONE_CELL.replace("pendulum = 30720", "pendulum = 2048")).unwrap();
+    let out = tmp.path().join("sweep");
+    assert!(bench(&sweep, &out).status().unwrap().success());
+    let cell = out.join("cells/pendulum/vanilla/s0");
+    let read = |f: &str| std::fs::read(cell.join(f)).unwrap();
+    let (eval, model) = (read("eval.json"), read("model.safetensors"));
+
+    // A truncated evaluation: the resume trains the cell again instead of stopping on a parse error.
+    std::fs::write(cell.join("eval.json"), &eval[..eval.len() / 2]).unwrap();
+    assert!(bench(&sweep, &out).status().unwrap().success(), "the resume stopped on the damaged cell");
+    assert!(read("eval.json") == eval && read("model.safetensors") == model);
+
+    // One flipped byte in the weights: the cell is not counted as done.
+    let mut damaged = model.clone();
+    let last = damaged.len() - 1;
+    damaged[last] ^= 0x01;
+    std::fs::write(cell.join("model.safetensors"), damaged).unwrap();
+    assert!(bench(&sweep, &out).status().unwrap().success());
+    assert!(read("model.safetensors") == model, "the damaged weights were kept");
+}
