@@ -610,6 +610,9 @@ struct CheckpointState {
     /// checkpoints written before the schedule existed, which ran at `ppo.learning_rate`.
     #[serde(default)]
     learning_rate_bits: Option<u64>,
+    /// The sha256 of the checkpoint's policy file, checked on load (older checkpoints have none).
+    #[serde(default)]
+    policy_sha256: Option<String>,
 }
 
 /// What one block of envs' policy forward gives back in a rollout step.
@@ -1016,6 +1019,7 @@ impl Trainer {
     pub fn save_checkpoint(&self, dir: &std::path::Path) -> Result<()> {
         std::fs::create_dir_all(dir)?;
         self.policy.save(&dir.join(CHECKPOINT_POLICY))?;
+        let policy_sha256 = Some(crate::run::sha256_hex(&std::fs::read(dir.join(CHECKPOINT_POLICY))?));
         let (m, v) = self.optimizer.moments();
         let bits = |x: &[Vec<f32>]| x.iter().map(|v| v.iter().map(|f| f.to_bits()).collect()).collect();
         let tasks::VecEnvState { tasks: env_states, obs: env_obs, critic_obs: env_critic_obs } = self.env.save_state();
@@ -1031,6 +1035,7 @@ impl Trainer {
             env_obs,
             env_critic_obs,
             learning_rate_bits: Some(self.optimizer.lr.to_bits()),
+            policy_sha256,
         };
         std::fs::write(dir.join(CHECKPOINT_STATE), serde_json::to_string(&state)?)?;
         Ok(())
@@ -1042,7 +1047,21 @@ impl Trainer {
         let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
         let state: CheckpointState =
             serde_json::from_str(&text).with_context(|| format!("corrupt {}", path.display()))?;
-        self.policy.load(&dir.join(CHECKPOINT_POLICY))?;
+        let policy_path = dir.join(CHECKPOINT_POLICY);
+        if let Some(recorded) = &state.policy_sha256 {
+            let bytes =
+                std::fs::read(&policy_path).with_context(|| format!("cannot read {}", policy_path.display()))?;
+            if crate::run::sha256_hex(&bytes) != *recorded {
+                bail!(
+                    "{} does not match the sha256 recorded in {} when it was written: the checkpoint is damaged. \
+                     Delete {} to resume from the previous checkpoint (checkpoint.old) if there is one, or train again",
+                    policy_path.display(),
+                    path.display(),
+                    dir.display()
+                );
+            }
+        }
+        self.policy.load(&policy_path)?;
         let floats = |x: Vec<Vec<u32>>| x.into_iter().map(|v| v.into_iter().map(f32::from_bits).collect()).collect();
         self.optimizer
             .set_moments(floats(state.adam_m), floats(state.adam_v), state.adam_steps)

@@ -84,3 +84,31 @@ fn divergence_stops_naming_iteration_and_term_and_keeps_the_checkpoint() {
     assert!(out.join("checkpoint/state.json").exists(), "the last good checkpoint is kept");
     assert!(!out.join("model.safetensors").exists(), "no final model from a diverged run");
 }
+
+#[test]
+fn a_damaged_checkpoint_is_refused_by_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let killed = tmp.path().join("killed");
+    let mut child =
+        wb().args(ARGS).arg("--out").arg(&killed).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let start = Instant::now();
+    while !killed.join("checkpoint/state.json").exists() {
+        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint appeared");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(150));
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(!killed.join("eval.json").exists(), "the kill must land before the run ends");
+    // The kill may land between a checkpoint's swap steps; damage whichever one resume would read.
+    let dir =
+        ["checkpoint", "checkpoint.old"].map(|c| killed.join(c)).into_iter().find(|c| c.join("state.json").exists());
+    let policy = dir.expect("a checkpoint is kept").join("policy.safetensors");
+    let mut bytes = std::fs::read(&policy).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x01;
+    std::fs::write(&policy, bytes).unwrap();
+    let o = wb().args(["train", "--resume"]).arg(&killed).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("the checkpoint is damaged") && !err.contains("panicked"), "{err}");
+}
