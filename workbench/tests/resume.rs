@@ -23,6 +23,20 @@ const ARGS: &[&str] = &[
     "checkpoint_every=2",
 ];
 
+/// Start `ARGS` into `out` and SIGKILL it shortly after its first checkpoint, before it ends.
+fn kill_after_a_checkpoint(out: &Path) {
+    let mut child = wb().args(ARGS).arg("--out").arg(out).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let start = Instant::now();
+    while !out.join("checkpoint/state.json").exists() {
+        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint appeared");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(150));
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(!out.join("eval.json").exists(), "the kill must land before the run ends");
+}
+
 #[test]
 fn kill_minus_nine_then_resume_matches_the_uninterrupted_run() {
     let tmp = tempfile::tempdir().unwrap();
@@ -31,17 +45,7 @@ fn kill_minus_nine_then_resume_matches_the_uninterrupted_run() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 
     let killed = tmp.path().join("killed");
-    let mut child =
-        wb().args(ARGS).arg("--out").arg(&killed).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
-    let start = Instant::now();
-    while !killed.join("checkpoint/state.json").exists() {
-        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint appeared");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    std::thread::sleep(Duration::from_millis(150));
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
-    assert!(!killed.join("eval.json").exists(), "the kill must land before the run ends");
+    kill_after_a_checkpoint(&killed);
 
     let o = wb().args(["train", "--resume"]).arg(&killed).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -89,17 +93,7 @@ fn divergence_stops_naming_iteration_and_term_and_keeps_the_checkpoint() {
 fn a_damaged_checkpoint_is_refused_by_resume() {
     let tmp = tempfile::tempdir().unwrap();
     let killed = tmp.path().join("killed");
-    let mut child =
-        wb().args(ARGS).arg("--out").arg(&killed).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
-    let start = Instant::now();
-    while !killed.join("checkpoint/state.json").exists() {
-        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint appeared");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    std::thread::sleep(Duration::from_millis(150));
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
-    assert!(!killed.join("eval.json").exists(), "the kill must land before the run ends");
+    kill_after_a_checkpoint(&killed);
     // The kill may land between a checkpoint's swap steps; damage whichever one resume would read.
     let dir =
         ["checkpoint", "checkpoint.old"].map(|c| killed.join(c)).into_iter().find(|c| c.join("state.json").exists());
