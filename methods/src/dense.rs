@@ -216,10 +216,18 @@ thread_local! {
 /// Products below this many multiply-adds run whole: splitting them costs more than it gains.
 const SPLIT_MIN_MACS: usize = 1 << 20;
 
-/// Larger products are computed in blocks of this many output rows (or columns), whatever the
-/// thread count, so that the numbers do not depend on it: gemm's own blocking of the inner
+/// Larger products are computed in blocks of about this many output rows (or columns), whatever
+/// the thread count, so that the numbers do not depend on it: gemm's own blocking of the inner
 /// dimension follows the shape it is given, and its own threading would change that shape.
 const SPLIT_BLOCK: usize = 192;
+
+/// The rows (or columns) of one block of a product `len` long: an even number of blocks of at
+/// most [`SPLIT_BLOCK`], from the shape alone, so that two threads get equal shares (3 blocks of
+/// a 512-row product left one thread idle for a third of it).
+fn split_block(len: usize) -> usize {
+    let count = 2 * len.div_ceil(2 * SPLIT_BLOCK);
+    len.div_ceil(count).next_multiple_of(8)
+}
 
 /// This thread's matrix-thread count (1 outside [`with_matrix_threads`]).
 pub(crate) fn matrix_threads() -> usize {
@@ -314,8 +322,9 @@ pub(crate) fn gemm_into<T: Real>(
     // Blocks of whole rows (or columns, for a wide short product).
     let by_rows = m >= n;
     let len = if by_rows { m } else { n };
+    let step = split_block(len);
     let block = |start: usize| {
-        let size = SPLIT_BLOCK.min(len - start);
+        let size = step.min(len - start);
         let (i, j) = if by_rows { (start, 0) } else { (0, start) };
         let shape = if by_rows { (size, n, k) } else { (m, size, k) };
         // SAFETY: dst holds m·n elements, row-major, and [i.., j..] is one block of it, disjoint
@@ -327,10 +336,10 @@ pub(crate) fn gemm_into<T: Real>(
         return unsafe { gemm_block(dst_ptr, n, (m, n, k), lhs, rhs, accumulate) };
     }
     if MATRIX_THREADS.with(Cell::get) == 1 {
-        (0..len).step_by(SPLIT_BLOCK).for_each(block);
+        (0..len).step_by(step).for_each(block);
     } else {
         rayon::scope(|scope| {
-            for start in (0..len).step_by(SPLIT_BLOCK) {
+            for start in (0..len).step_by(step) {
                 scope.spawn(move |_| block(start));
             }
         });

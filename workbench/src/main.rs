@@ -562,6 +562,12 @@ fn set_convention(ins: &mut Inspector, _: Convention) {
     match *ins {}
 }
 
+/// Every op of the learner allocates its output: with small nets (Pendulum's 64-wide layers)
+/// glibc's malloc and free were a fifth of training; mimalloc's thread-local free lists cost
+/// less than half of that.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Every op of the learner allocates its output, and LipsNet's Jacobian products are tens of
 /// MB each. glibc serves such sizes with a fresh mmap, or trims them off the heap when freed, so
 /// each one came back as page faults: 4 s of system time in 6 s of a LipsNet update. Serving
