@@ -283,7 +283,6 @@ fn real_main() -> Result<()> {
         // SAFETY: single-threaded at this point.
         unsafe { std::env::set_var(var, "1") };
     }
-    keep_large_buffers_in_the_heap();
     match Cli::parse().command {
         Command::Train(args) => train_cmd(args)?,
         Command::Eval { dir, episodes, json, sm_convention, set, inspect } => {
@@ -562,26 +561,13 @@ fn set_convention(ins: &mut Inspector, _: Convention) {
     match *ins {}
 }
 
-/// Every op of the learner allocates its output: with small nets (Pendulum's 64-wide layers)
-/// glibc's malloc and free were a fifth of training; mimalloc's thread-local free lists cost
-/// less than half of that.
+/// Every op of the learner allocates its output. With Pendulum's 64-wide nets glibc's malloc
+/// and free were a fifth of training, and with LipsNet's Jacobian products of tens of MB glibc
+/// mmapped and unmapped each one (4 s of system time in a 6 s update). mimalloc reuses both
+/// from its per-thread pages: Pendulum trains in 0.83 of the time, and a LipsNet update has
+/// 0.6 s of system time (results/perf/NOTES.md §9).
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
-/// Every op of the learner allocates its output, and LipsNet's Jacobian products are tens of
-/// MB each. glibc serves such sizes with a fresh mmap, or trims them off the heap when freed, so
-/// each one came back as page faults: 4 s of system time in 6 s of a LipsNet update. Serving
-/// them from the heap and keeping the freed memory there for the next update cut that to 0.5 s
-/// (the peak RSS stays that of one update).
-fn keep_large_buffers_in_the_heap() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only sets allocator parameters; called before any thread starts.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 64 << 20);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
-        libc::mallopt(libc::M_TOP_PAD, 64 << 20);
-    }
-}
 
 fn open_inspector(args: &InspectArgs, app: &str) -> Result<Option<Inspector>> {
     #[cfg(feature = "rerun")]
