@@ -34,7 +34,8 @@
 //! `--set task.upright_start=0` to measure the rise.
 
 use crate::mujoco_env::Physics;
-use crate::quadruped::{JOINTS, Quadruped, dof_pos_limits, weigh, write_obs};
+use crate::quadruped::{BaseState, JOINTS, Quadruped, dof_pos_limits, weigh, write_obs};
+use crate::reward_table::reward_table;
 use crate::robot::{ActuationConfig, DomainRandomization, bool_or_table};
 use crate::{BoxSpace, StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
 use rand::Rng;
@@ -45,72 +46,36 @@ pub const NAME: &str = "handstand";
 pub const OBS_DIM: usize = 48;
 pub const ACT_DIM: usize = JOINTS;
 
-/// The reward terms, in the order of [`RewardScales::table`] and of `reward/<term>` in logs.
-pub const TERMS: &[&str] = &[
-    "stand",
-    "orientation",
-    "height",
-    "lifted_feet_contact",
-    "dof_pos_limits",
-    "pose",
-    "joint_change",
-    "lin_vel",
-    "ang_vel",
-    "limb_contact",
-    "termination",
-];
-const N_TERMS: usize = 11;
-
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct RewardScales {
-    pub stand: f64,
+/// What one step's reward terms read, gathered once per step.
+pub struct StepContext<'a> {
+    pub base: BaseState,
+    pub q: [f64; JOINTS],
+    pub home: &'a [f64],
+    pub last_q: &'a [f64],
+    pub feet: [bool; 4],
+    pub soft_limits: &'a [[f64; 2]],
+    /// [`orientation`] and [`height`] of this step.
     pub orientation: f64,
     pub height: f64,
-    pub lifted_feet_contact: f64,
-    pub dof_pos_limits: f64,
-    pub pose: f64,
-    pub joint_change: f64,
-    pub lin_vel: f64,
-    pub ang_vel: f64,
-    pub limb_contact: f64,
-    pub termination: f64,
+    /// Thigh and calf contacts with the floor.
+    pub limb_contacts: f64,
+    pub terminated: bool,
+    pub truncated: bool,
 }
 
-impl Default for RewardScales {
-    fn default() -> Self {
-        Self {
-            stand: 2.0,
-            orientation: 0.0,
-            height: 0.0,
-            lifted_feet_contact: -0.1,
-            dof_pos_limits: -0.5,
-            pose: -0.1,
-            joint_change: -0.2,
-            lin_vel: -0.02,
-            ang_vel: -0.01,
-            limb_contact: -1.0,
-            termination: -100.0,
-        }
-    }
-}
-
-impl RewardScales {
-    pub fn table(&self) -> [f64; N_TERMS] {
-        [
-            self.stand,
-            self.orientation,
-            self.height,
-            self.lifted_feet_contact,
-            self.dof_pos_limits,
-            self.pose,
-            self.joint_change,
-            self.lin_vel,
-            self.ang_vel,
-            self.limb_contact,
-            self.termination,
-        ]
-    }
+// Each scale is multiplied by the policy dt, as legged_gym does.
+reward_table! { RewardScales, s: StepContext;
+    stand = 2.0 => s.orientation * s.height,
+    orientation = 0.0 => s.orientation,
+    height = 0.0 => s.height,
+    lifted_feet_contact = -0.1 => (s.feet[0] as u8 + s.feet[1] as u8) as f64,
+    dof_pos_limits = -0.5 => dof_pos_limits(&s.q, s.soft_limits),
+    pose = -0.1 => squared_distance(&s.q[..6], &s.home[..6]),
+    joint_change = -0.2 => squared_distance(&s.q, s.last_q),
+    lin_vel = -0.02 => s.base.lin_vel[0].powi(2) + s.base.lin_vel[1].powi(2),
+    ang_vel = -0.01 => s.base.ang_vel.iter().map(|w| w * w).sum(),
+    limb_contact = -1.0 => s.limb_contacts,
+    termination = -100.0 => (s.terminated && !s.truncated) as u8 as f64,
 }
 
 /// What counts as standing, for the task metrics.
@@ -208,7 +173,7 @@ pub const STANCE_OFFSETS: [(usize, f64); 6] =
 pub const UPRIGHT_HIP_TURN: f64 = std::f64::consts::FRAC_PI_2;
 
 /// Per-episode task state: part of the saved state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct Episode {
     target: [f64; 3],
     last_action: [f64; JOINTS],
@@ -223,8 +188,6 @@ struct Episode {
 }
 
 impl Episode {
-    const LEN: usize = 3 + 2 * JOINTS + 5;
-
     fn new() -> Self {
         Self {
             target: [0.0, 0.0, 1.0],
@@ -236,37 +199,6 @@ impl Episode {
             fell: false,
             upright: false,
         }
-    }
-
-    fn flat(&self) -> Vec<f64> {
-        let mut v = self.target.to_vec();
-        v.extend(self.last_action);
-        v.extend(self.last_q);
-        v.extend([
-            self.hold as f64,
-            self.best_hold as f64,
-            self.max_height,
-            self.fell as u8 as f64,
-            self.upright as u8 as f64,
-        ]);
-        v
-    }
-
-    fn from_flat(v: &[f64]) -> Option<Self> {
-        if v.len() != Self::LEN {
-            return None;
-        }
-        let tail = &v[3 + 2 * JOINTS..];
-        Some(Self {
-            target: v[..3].try_into().ok()?,
-            last_action: v[3..3 + JOINTS].try_into().ok()?,
-            last_q: v[3 + JOINTS..3 + 2 * JOINTS].try_into().ok()?,
-            hold: tail[0] as usize,
-            best_hold: tail[1] as usize,
-            max_height: tail[2],
-            fell: tail[3] != 0.0,
-            upright: tail[4] != 0.0,
-        })
     }
 }
 
@@ -402,25 +334,19 @@ impl Handstand {
 
     /// The step's raw terms (before scales and dt), in [`TERMS`] order, for the current state.
     pub fn raw_terms(&self, terminated: bool, truncated: bool) -> [f64; N_TERMS] {
-        let b = self.go1.base_state();
-        let q = self.go1.joint_pos();
-        let feet = self.go1.foot_contacts();
-        let home = &self.go1.robot.default_pose;
-        let orientation = orientation(self.go1.trunk_axis(0), self.ep.target);
-        let height = height(self.go1.imu_height(), self.cfg.target_height, self.cfg.height_sigma);
-        [
-            orientation * height,
-            orientation,
-            height,
-            (feet[0] as u8 + feet[1] as u8) as f64,
-            dof_pos_limits(&q, &self.go1.soft_limits),
-            squared_distance(&q[..6], &home[..6]),
-            squared_distance(&q, &self.ep.last_q),
-            b.lin_vel[0].powi(2) + b.lin_vel[1].powi(2),
-            b.ang_vel.iter().map(|w| w * w).sum(),
-            self.go1.ids.limb_contacts.iter().filter(|&&a| self.go1.contact(a)).count() as f64,
-            (terminated && !truncated) as u8 as f64,
-        ]
+        raw_terms_of(&StepContext {
+            base: self.go1.base_state(),
+            q: self.go1.joint_pos(),
+            home: &self.go1.robot.default_pose,
+            last_q: &self.ep.last_q,
+            feet: self.go1.foot_contacts(),
+            soft_limits: &self.go1.soft_limits,
+            orientation: orientation(self.go1.trunk_axis(0), self.ep.target),
+            height: height(self.go1.imu_height(), self.cfg.target_height, self.cfg.height_sigma),
+            limb_contacts: self.go1.ids.limb_contacts.iter().filter(|&&a| self.go1.contact(a)).count() as f64,
+            terminated,
+            truncated,
+        })
     }
 
     /// A fall: the trunk on the floor, or the robot on its back (body z below −0.25,
@@ -509,14 +435,11 @@ impl Task for Handstand {
     }
 
     fn save_state(&self) -> TaskState {
-        self.go1.save_state(self.ep.flat().into_iter().chain(self.terms))
+        self.go1.save_state(NAME, &(&self.ep, self.terms))
     }
 
     fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
-        let rest = self.go1.load_state(s, NAME, Episode::LEN + N_TERMS)?;
-        let bad = TaskError::State { task: NAME, reason: "the episode state does not parse".into() };
-        self.ep = Episode::from_flat(&rest[..Episode::LEN]).ok_or(bad)?;
-        self.terms.copy_from_slice(&rest[Episode::LEN..]);
+        (self.ep, self.terms) = self.go1.load_state(s, NAME)?;
         Ok(())
     }
 

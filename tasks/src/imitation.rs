@@ -50,6 +50,7 @@
 
 use crate::mujoco_env::{Physics, object_id, shared_model};
 use crate::quadruped::{FOOT_RADIUS, Quadruped, write_obs};
+use crate::reward_table::reward_table;
 use crate::robot::{ActuationConfig, DomainRandomization, Robot, bool_or_table};
 use crate::rotation::*;
 use crate::{BoxSpace, StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
@@ -67,8 +68,6 @@ pub const PROPRIO_DIM: usize = 45;
 pub const FRAME_OBS_DIM: usize = 19;
 pub const OBS_DIM: usize = PROPRIO_DIM + 4 * FRAME_OBS_DIM;
 pub const LEGS: [&str; 4] = ["FR", "FL", "RR", "RL"];
-/// The reward terms, in the order of [`RewardWeights::table`] and of `reward/<term>` in logs.
-pub const TERMS: &[&str] = &["pose", "velocity", "end_effector", "root_pose", "root_velocity"];
 
 /// sha256 of `dog_pace.txt` as shipped in motion-imitation 0.0.6 (scripts/setup-motions.sh pins
 /// the same value and the sdist's).
@@ -108,28 +107,29 @@ mod laikago {
 /// Go1 axes in Laikago coordinates (columns): Go1 x, y, z = Laikago z, x, y.
 const C: [[f64; 3]; 3] = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]];
 
-/// The reward weights (`[task.reward_weights]`, Peng's `imitation_task.py` defaults).
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct RewardWeights {
-    pub pose: f64,
-    pub velocity: f64,
-    pub end_effector: f64,
-    pub root_pose: f64,
-    pub root_velocity: f64,
+/// What one step's kernels read: the robot's state and the reference's.
+pub struct StepContext<'a> {
+    pub reference: &'a Reference,
+    pub error_scales: &'a ErrorScales,
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    /// Root position and orientation, linear and angular velocity.
+    pub pos: V3,
+    pub quat: Quat,
+    pub v: V3,
+    pub w: V3,
+    pub feet: Feet,
+    pub ref_feet: Feet,
 }
 
-impl Default for RewardWeights {
-    fn default() -> Self {
-        Self { pose: 0.5, velocity: 0.05, end_effector: 0.2, root_pose: 0.15, root_velocity: 0.1 }
-    }
-}
-
-impl RewardWeights {
-    /// The weights in [`TERMS`] order.
-    pub fn table(&self) -> [f64; 5] {
-        [self.pose, self.velocity, self.end_effector, self.root_pose, self.root_velocity]
-    }
+// The reward weights (`[task.reward_weights]`, Peng's `imitation_task.py` defaults), each term a
+// kernel in [0, 1].
+reward_table! { RewardWeights, s: StepContext;
+    pose = 0.5 => pose_reward(&s.reference.frame.joints, &s.q, s.error_scales.pose),
+    velocity = 0.05 => velocity_reward(&s.reference.vel.joints, &s.qd, s.error_scales.velocity),
+    end_effector = 0.2 => end_effector_reward(&s.ref_feet, &s.feet, s.error_scales.end_effector, s.error_scales.end_effector_height),
+    root_pose = 0.15 => root_pose_reward(s.reference.frame.pos, s.reference.frame.quat, s.pos, s.quat, s.error_scales.root_pose),
+    root_velocity = 0.1 => root_velocity_reward(s.reference.vel.lin, s.reference.vel.ang, s.v, s.w, s.error_scales.root_velocity),
 }
 
 /// The kernels' error scales (`[task.error_scales]`, Peng's defaults).
@@ -511,7 +511,7 @@ pub struct Reference {
 }
 
 /// Per-episode task state beyond the robot's: part of the saved state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 struct Episode {
     /// Clip time at step 0.
     t0: f64,
@@ -522,37 +522,6 @@ struct Episode {
     last_action: [f64; 12],
     reward_sum: f64,
     steps: usize,
-}
-
-impl Episode {
-    const LEN: usize = 1 + 1 + 2 + 1 + 12 + 1 + 1;
-
-    fn new() -> Self {
-        Self { t0: 0.0, yaw: 0.0, offset: [0.0; 2], prev_phase: 0.0, last_action: [0.0; 12], reward_sum: 0.0, steps: 0 }
-    }
-
-    fn flat(&self) -> Vec<f64> {
-        let mut v = vec![self.t0, self.yaw, self.offset[0], self.offset[1], self.prev_phase];
-        v.extend(self.last_action);
-        v.push(self.reward_sum);
-        v.push(self.steps as f64);
-        v
-    }
-
-    fn from_flat(v: &[f64]) -> Option<Self> {
-        if v.len() != Self::LEN {
-            return None;
-        }
-        Some(Self {
-            t0: v[0],
-            yaw: v[1],
-            offset: [v[2], v[3]],
-            prev_phase: v[4],
-            last_action: v[5..17].try_into().ok()?,
-            reward_sum: v[17],
-            steps: v[18] as usize,
-        })
-    }
 }
 
 pub struct Imitation {
@@ -568,7 +537,7 @@ pub struct Imitation {
     floor: usize,
     ep: Episode,
     reference: Reference,
-    terms: [f64; 5],
+    terms: [f64; N_TERMS],
 }
 
 impl Imitation {
@@ -626,9 +595,9 @@ impl Imitation {
             foot_sites,
             calves,
             floor,
-            ep: Episode::new(),
+            ep: Episode::default(),
             reference,
-            terms: [0.0; 5],
+            terms: [0.0; N_TERMS],
         })
     }
 
@@ -725,24 +694,23 @@ impl Imitation {
 
     /// The five kernels for the current state against the current reference, unweighted, in
     /// [`TERMS`] order (public for tests and inspection).
-    pub fn kernels(&self) -> [f64; 5] {
-        let e = &self.cfg.error_scales;
+    pub fn kernels(&self) -> [f64; N_TERMS] {
         let r = &self.reference;
-        let q: Vec<f64> = (0..ACT_DIM).map(|j| self.go1.robot.joint_pos(j)).collect();
-        let qd: Vec<f64> = (0..ACT_DIM).map(|j| self.go1.robot.joint_vel(j)).collect();
         let (pos, quat) = self.root();
         let d = &self.go1.robot.sim.data;
-        let feet = Feet { root: pos, heading: heading(quat), feet: self.foot_sites.map(|s| d.site_xpos()[s]) };
-        let ref_feet = Feet { root: r.frame.pos, heading: heading(r.frame.quat), feet: r.feet };
         let qv = d.qvel();
-        let (v, w) = ([qv[0], qv[1], qv[2]], rotate(quat, [qv[3], qv[4], qv[5]]));
-        [
-            pose_reward(&r.frame.joints, &q, e.pose),
-            velocity_reward(&r.vel.joints, &qd, e.velocity),
-            end_effector_reward(&ref_feet, &feet, e.end_effector, e.end_effector_height),
-            root_pose_reward(r.frame.pos, r.frame.quat, pos, quat, e.root_pose),
-            root_velocity_reward(r.vel.lin, r.vel.ang, v, w, e.root_velocity),
-        ]
+        raw_terms_of(&StepContext {
+            reference: r,
+            error_scales: &self.cfg.error_scales,
+            q: (0..ACT_DIM).map(|j| self.go1.robot.joint_pos(j)).collect(),
+            qd: (0..ACT_DIM).map(|j| self.go1.robot.joint_vel(j)).collect(),
+            pos,
+            quat,
+            v: [qv[0], qv[1], qv[2]],
+            w: rotate(quat, [qv[3], qv[4], qv[5]]),
+            feet: Feet { root: pos, heading: heading(quat), feet: self.foot_sites.map(|s| d.site_xpos()[s]) },
+            ref_feet: Feet { root: r.frame.pos, heading: heading(r.frame.quat), feet: r.feet },
+        })
     }
 
     /// A floor contact of a robot body other than the calves.
@@ -796,7 +764,7 @@ impl Task for Imitation {
         let rsi = self.go1.robot.sim.rng.random::<f64>() < self.cfg.ref_state_init_prob;
         let t0 = if rsi { self.go1.robot.sim.rng.random_range(0.0..self.motion.duration()) } else { 0.0 };
         self.go1.robot.sim.limit.restart();
-        self.ep = Episode::new();
+        self.ep = Episode::default();
         self.ep.t0 = t0;
         // Start the reference at the origin facing +x, where the robot starts (Peng moves the
         // reference onto the robot at reset).
@@ -825,7 +793,7 @@ impl Task for Imitation {
         }
         self.go1.robot.restart();
         self.update_reference();
-        self.terms = [0.0; 5];
+        self.terms = [0.0; N_TERMS];
         self.observe(obs);
     }
 
@@ -867,14 +835,11 @@ impl Task for Imitation {
     }
 
     fn save_state(&self) -> TaskState {
-        self.go1.save_state(self.ep.flat().into_iter().chain(self.terms))
+        self.go1.save_state(NAME, &(&self.ep, self.terms))
     }
 
     fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
-        let rest = self.go1.load_state(s, NAME, Episode::LEN + 5)?;
-        let bad = TaskError::State { task: NAME, reason: "the episode state does not parse".into() };
-        self.ep = Episode::from_flat(&rest[..Episode::LEN]).ok_or(bad)?;
-        self.terms.copy_from_slice(&rest[Episode::LEN..]);
+        (self.ep, self.terms) = self.go1.load_state(s, NAME)?;
         // The reference is a function of the clock and the origin offset.
         self.update_reference();
         Ok(())

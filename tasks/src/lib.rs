@@ -15,6 +15,7 @@ pub mod pendulum;
 pub mod quadruped;
 pub mod reacher;
 pub mod registry;
+mod reward_table;
 pub mod robot;
 pub mod rotation;
 pub mod shadow_hand;
@@ -204,6 +205,9 @@ pub struct TaskState {
     /// What a task keeps beyond the simulator (commands, last actions, air times, DR draws).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub extra: Vec<f64>,
+    /// A task's own state as serde data (the Go1 tasks' episode bookkeeping).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task: Option<serde_json::Value>,
 }
 
 /// Errors of the task layer.

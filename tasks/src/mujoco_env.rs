@@ -98,7 +98,13 @@ impl Sim {
 
     /// The task state: generator, episode clock and simulation.
     pub fn save_state(&self) -> TaskState {
-        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.save(), extra: Vec::new() }
+        TaskState {
+            rng: self.rng.clone(),
+            elapsed: self.limit.elapsed,
+            values: self.save(),
+            extra: Vec::new(),
+            task: None,
+        }
     }
 
     pub fn load_state(&mut self, s: &TaskState, task: &'static str) -> Result<(), TaskError> {

@@ -115,7 +115,13 @@ impl Task for Pendulum {
     }
 
     fn save_state(&self) -> TaskState {
-        TaskState { rng: self.rng.clone(), elapsed: self.limit.elapsed, values: self.state.to_vec(), extra: Vec::new() }
+        TaskState {
+            rng: self.rng.clone(),
+            elapsed: self.limit.elapsed,
+            values: self.state.to_vec(),
+            extra: Vec::new(),
+            task: None,
+        }
     }
 
     fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {

@@ -6,6 +6,7 @@ use crate::mujoco_env::{object_id, sensor_adr, shared_model};
 use crate::robot::{ActuationConfig, DomainRandomization, Robot, uniform_noise};
 use crate::{TaskError, TaskState};
 use mujoco_rs::prelude::*;
+use serde::{Serialize, de::DeserializeOwned};
 
 pub const LEGS: [&str; 4] = ["FR", "FL", "RR", "RL"];
 pub const JOINTS: usize = 12;
@@ -162,28 +163,36 @@ impl Quadruped {
         if self.robot.dr.enabled { self.robot.draw_named() } else { Vec::new() }
     }
 
-    /// The saved state: the simulator's, with the robot layer's extras and then the task's.
-    pub fn save_state(&self, task_extra: impl IntoIterator<Item = f64>) -> TaskState {
+    /// The robot layer's and the simulator's state, with the task's own (its episode
+    /// bookkeeping) as serde data.
+    pub fn save_state(&self, task: &'static str, episode: &impl Serialize) -> TaskState {
         let mut s = self.robot.sim.save_state();
         s.extra = self.robot.save_extra();
-        s.extra.extend(task_extra);
+        // The episode state is plain numbers, flags and arrays: it always serialises.
+        s.task = Some(serde_json::to_value(episode).unwrap_or_else(|e| panic!("{task}: episode state: {e}")));
         s
     }
 
     /// Restore [`Quadruped::save_state`]: the robot layer and the simulator; returns the
-    /// task's extra values, which must number `task_len`.
-    pub fn load_state<'a>(
-        &mut self,
-        s: &'a TaskState,
-        task: &'static str,
-        task_len: usize,
-    ) -> Result<&'a [f64], TaskError> {
+    /// task's episode state.
+    pub fn load_state<E: DeserializeOwned>(&mut self, s: &TaskState, task: &'static str) -> Result<E, TaskError> {
+        let state = |reason: String| TaskError::State { task, reason };
         let rest = self.robot.load_extra(&s.extra, task)?;
-        if rest.len() != task_len {
-            return Err(TaskError::State { task, reason: format!("{} extra values do not fit", s.extra.len()) });
+        let Some(episode) = &s.task else {
+            return Err(state(if rest.is_empty() {
+                "the saved state has no episode state".into()
+            } else {
+                "the saved state keeps its episode as a flat list, the format before the episode \
+                 state moved to serde: resume it with the workbench that wrote it, or train again"
+                    .into()
+            }));
+        };
+        if !rest.is_empty() {
+            return Err(state(format!("{} extra values beyond the robot's", rest.len())));
         }
+        let episode = E::deserialize(episode).map_err(|e| state(format!("the episode state does not parse: {e}")))?;
         self.robot.sim.load_state(s, task)?;
-        Ok(rest)
+        Ok(episode)
     }
 
     /// legged_gym's proprioception with the DR's uniform sensor noise, in raw units before the

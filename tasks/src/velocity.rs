@@ -10,6 +10,7 @@
 use crate::mujoco_env::Physics;
 pub use crate::quadruped::{BaseState, LEGS, dof_pos_limits, weigh};
 use crate::quadruped::{Quadruped, write_obs};
+use crate::reward_table::reward_table;
 use crate::robot::{ActuationConfig, DomainRandomization, Robot, bool_or_table};
 use crate::{BoxSpace, StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
 use rand::Rng;
@@ -21,82 +22,46 @@ pub const ACT_DIM: usize = 12;
 /// Clean observation, foot contacts (4), trunk height, floor friction, trunk mass scale.
 pub const CRITIC_OBS_DIM: usize = OBS_DIM + 7;
 
-/// The reward terms, in the order of [`RewardScales::table`] and of `reward/<term>` in logs.
-pub const TERMS: &[&str] = &[
-    "tracking_lin_vel",
-    "tracking_ang_vel",
-    "lin_vel_z",
-    "ang_vel_xy",
-    "orientation",
-    "torques",
-    "dof_acc",
-    "feet_air_time",
-    "collision",
-    "action_rate",
-    "dof_pos_limits",
-    "termination",
-];
+/// What one step's reward terms read, gathered once per step.
+pub struct StepContext<'a> {
+    pub command: [f64; 3],
+    pub base: BaseState,
+    pub sigma: f64,
+    pub dt: f64,
+    pub torques: &'a [f64],
+    pub last_dof_vel: &'a [f64],
+    pub dof_vel: [f64; ACT_DIM],
+    pub dof_pos: [f64; ACT_DIM],
+    pub soft_limits: &'a [[f64; 2]],
+    /// [`feet_air_time`]'s pay for this step.
+    pub air: f64,
+    /// Thigh and calf contacts with the floor.
+    pub collisions: f64,
+    pub last_action: &'a [f64],
+    pub action: &'a [f32],
+    pub terminated: bool,
+    pub truncated: bool,
+}
 
-/// legged_gym's reward scales (base config with the A1 overrides), each multiplied by the
-/// policy dt as legged_gym does (`[task.reward_scales]`).
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct RewardScales {
-    pub tracking_lin_vel: f64,
-    pub tracking_ang_vel: f64,
-    pub lin_vel_z: f64,
-    pub ang_vel_xy: f64,
-    pub orientation: f64,
+// legged_gym's reward scales (base config with the A1 overrides), each multiplied by the policy
+// dt as legged_gym does.
+reward_table! { RewardScales, s: StepContext;
+    tracking_lin_vel = 1.0 => tracking_lin_vel(s.command, s.base.lin_vel, s.sigma),
+    tracking_ang_vel = 0.5 => tracking_ang_vel(s.command, s.base.ang_vel, s.sigma),
+    lin_vel_z = -2.0 => s.base.lin_vel[2].powi(2),
+    ang_vel_xy = -0.05 => s.base.ang_vel[0].powi(2) + s.base.ang_vel[1].powi(2),
+    orientation = 0.0 => s.base.gravity[0].powi(2) + s.base.gravity[1].powi(2),
     /// A1 override −2e-4 (base −1e-5).
-    pub torques: f64,
-    pub dof_acc: f64,
-    pub feet_air_time: f64,
-    pub collision: f64,
+    torques = -2e-4 => s.torques.iter().map(|t| t * t).sum(),
+    dof_acc = -2.5e-7 => dof_acc(s.last_dof_vel, &s.dof_vel, s.dt),
+    feet_air_time = 1.0 => s.air,
+    collision = -1.0 => s.collisions,
     /// legged_gym −0.01; **0 for this task**, the seed paper's setting (its smoothness methods
     /// must do the smoothing).
-    pub action_rate: f64,
+    action_rate = 0.0 => action_rate(s.last_action, s.action),
     /// A1 override −10.
-    pub dof_pos_limits: f64,
-    pub termination: f64,
-}
-
-impl Default for RewardScales {
-    fn default() -> Self {
-        Self {
-            tracking_lin_vel: 1.0,
-            tracking_ang_vel: 0.5,
-            lin_vel_z: -2.0,
-            ang_vel_xy: -0.05,
-            orientation: 0.0,
-            torques: -2e-4,
-            dof_acc: -2.5e-7,
-            feet_air_time: 1.0,
-            collision: -1.0,
-            action_rate: 0.0,
-            dof_pos_limits: -10.0,
-            termination: 0.0,
-        }
-    }
-}
-
-impl RewardScales {
-    /// The scales in [`TERMS`] order.
-    pub fn table(&self) -> [f64; 12] {
-        [
-            self.tracking_lin_vel,
-            self.tracking_ang_vel,
-            self.lin_vel_z,
-            self.ang_vel_xy,
-            self.orientation,
-            self.torques,
-            self.dof_acc,
-            self.feet_air_time,
-            self.collision,
-            self.action_rate,
-            self.dof_pos_limits,
-            self.termination,
-        ]
-    }
+    dof_pos_limits = -10.0 => dof_pos_limits(&s.dof_pos, s.soft_limits),
+    termination = 0.0 => (s.terminated && !s.truncated) as u8 as f64,
 }
 
 /// Command sampling (`[task.commands]`), legged_gym's `commands` without the heading mode: the
@@ -178,11 +143,11 @@ impl Default for VelocityConfig {
 }
 
 /// Per-episode task state beyond the robot's: part of the saved state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 struct Episode {
     command: [f64; 3],
-    last_action: [f64; 12],
-    last_dof_vel: [f64; 12],
+    last_action: [f64; ACT_DIM],
+    last_dof_vel: [f64; ACT_DIM],
     feet_air_time: [f64; 4],
     last_contacts: [bool; 4],
     /// Steps since the command last changed.
@@ -193,61 +158,12 @@ struct Episode {
     fell: bool,
 }
 
-impl Episode {
-    const LEN: usize = 3 + 12 + 12 + 4 + 4 + 1 + 3 + 1 + 1;
-
-    fn new() -> Self {
-        Self {
-            command: [0.0; 3],
-            last_action: [0.0; 12],
-            last_dof_vel: [0.0; 12],
-            feet_air_time: [0.0; 4],
-            last_contacts: [false; 4],
-            since_command: 0,
-            err_sum: [0.0; 3],
-            tracked: 0,
-            fell: false,
-        }
-    }
-
-    fn flat(&self) -> Vec<f64> {
-        let mut v = self.command.to_vec();
-        v.extend(self.last_action);
-        v.extend(self.last_dof_vel);
-        v.extend(self.feet_air_time);
-        v.extend(self.last_contacts.map(|c| c as u8 as f64));
-        v.push(self.since_command as f64);
-        v.extend(self.err_sum);
-        v.push(self.tracked as f64);
-        v.push(self.fell as u8 as f64);
-        v
-    }
-
-    fn from_flat(v: &[f64]) -> Option<Self> {
-        if v.len() != Self::LEN {
-            return None;
-        }
-        let arr = |i: usize, n: usize| v[i..i + n].to_vec();
-        Some(Self {
-            command: arr(0, 3).try_into().ok()?,
-            last_action: arr(3, 12).try_into().ok()?,
-            last_dof_vel: arr(15, 12).try_into().ok()?,
-            feet_air_time: arr(27, 4).try_into().ok()?,
-            last_contacts: [v[31] != 0.0, v[32] != 0.0, v[33] != 0.0, v[34] != 0.0],
-            since_command: v[35] as usize,
-            err_sum: arr(36, 3).try_into().ok()?,
-            tracked: v[39] as usize,
-            fell: v[40] != 0.0,
-        })
-    }
-}
-
 pub struct Velocity {
     cfg: VelocityConfig,
     go1: Quadruped,
     spec: TaskSpec,
     ep: Episode,
-    terms: [f64; 12],
+    terms: [f64; N_TERMS],
 }
 
 impl Velocity {
@@ -287,7 +203,7 @@ impl Velocity {
             reward_terms: TERMS,
             critic_obs_dim: if cfg.privileged_critic { CRITIC_OBS_DIM } else { 0 },
         };
-        Ok(Self { cfg, go1, spec, ep: Episode::new(), terms: [0.0; 12] })
+        Ok(Self { cfg, go1, spec, ep: Episode::default(), terms: [0.0; N_TERMS] })
     }
 
     pub fn from_params(p: &TaskParams) -> Result<Self, TaskError> {
@@ -343,36 +259,34 @@ impl Velocity {
 
     /// The step's raw reward terms (before scales and dt), in [`TERMS`] order, for the current
     /// state; advances the feet-air-time bookkeeping (public for tests and inspection).
-    pub fn raw_terms(&mut self, action: &[f32], terminated: bool, truncated: bool) -> [f64; 12] {
-        let b = self.base_state();
+    pub fn raw_terms(&mut self, action: &[f32], terminated: bool, truncated: bool) -> [f64; N_TERMS] {
         let dt = self.cfg.actuation.ctrl_dt;
-        let sigma = self.cfg.tracking_sigma;
-        let cmd = self.ep.command;
-        let contacts = self.go1.foot_contacts();
-        let (dof_pos, dof_vel) = (self.go1.joint_pos(), self.go1.joint_vel());
+        let command = self.ep.command;
         let air = feet_air_time(
             &mut self.ep.feet_air_time,
             &mut self.ep.last_contacts,
-            contacts,
+            self.go1.foot_contacts(),
             dt,
             self.cfg.feet_air_time_target,
-            cmd[0].hypot(cmd[1]) > 0.1,
+            command[0].hypot(command[1]) > 0.1,
         );
-        let collisions = self.go1.ids.limb_contacts.iter().filter(|a| self.go1.contact(**a)).count() as f64;
-        [
-            tracking_lin_vel(cmd, b.lin_vel, sigma),
-            tracking_ang_vel(cmd, b.ang_vel, sigma),
-            b.lin_vel[2].powi(2),
-            b.ang_vel[0].powi(2) + b.ang_vel[1].powi(2),
-            b.gravity[0].powi(2) + b.gravity[1].powi(2),
-            self.go1.robot.torques.iter().map(|t| t * t).sum(),
-            dof_acc(&self.ep.last_dof_vel, &dof_vel, dt),
+        raw_terms_of(&StepContext {
+            command,
+            base: self.base_state(),
+            sigma: self.cfg.tracking_sigma,
+            dt,
+            torques: &self.go1.robot.torques,
+            last_dof_vel: &self.ep.last_dof_vel,
+            dof_vel: self.go1.joint_vel(),
+            dof_pos: self.go1.joint_pos(),
+            soft_limits: &self.go1.soft_limits,
             air,
-            collisions,
-            action_rate(&self.ep.last_action, action),
-            dof_pos_limits(&dof_pos, &self.go1.soft_limits),
-            (terminated && !truncated) as u8 as f64,
-        ]
+            collisions: self.go1.ids.limb_contacts.iter().filter(|a| self.go1.contact(**a)).count() as f64,
+            last_action: &self.ep.last_action,
+            action,
+            terminated,
+            truncated,
+        })
     }
 
     /// Tracking errors of this step, counted once the command has settled.
@@ -462,10 +376,10 @@ impl Task for Velocity {
             *x = if v > 0.0 { rng.random_range(-v..v) } else { 0.0 };
         }
         self.go1.place(qpos, &qvel, 0.01);
-        self.ep = Episode::new();
+        self.ep = Episode::default();
         self.ep.last_dof_vel = self.go1.joint_vel();
         self.sample_command();
-        self.terms = [0.0; 12];
+        self.terms = [0.0; N_TERMS];
         self.observe(obs);
     }
 
@@ -536,14 +450,11 @@ impl Task for Velocity {
     }
 
     fn save_state(&self) -> TaskState {
-        self.go1.save_state(self.ep.flat().into_iter().chain(self.terms))
+        self.go1.save_state(NAME, &(&self.ep, self.terms))
     }
 
     fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
-        let rest = self.go1.load_state(s, NAME, Episode::LEN + 12)?;
-        let bad = TaskError::State { task: NAME, reason: "the episode state does not parse".into() };
-        self.ep = Episode::from_flat(&rest[..Episode::LEN]).ok_or(bad)?;
-        self.terms.copy_from_slice(&rest[Episode::LEN..]);
+        (self.ep, self.terms) = self.go1.load_state(s, NAME)?;
         Ok(())
     }
 

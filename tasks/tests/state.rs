@@ -29,3 +29,28 @@ fn every_task_resumes_bitwise_from_a_saved_state() {
         assert!(wrong.load_state(&saved).is_err(), "{}: a state of another task is refused", info.name);
     }
 }
+
+/// The Go1 tasks keep their episode as serde data; a state in the old flat form (the episode's
+/// numbers appended to the robot's) is refused with the way out, and so is a damaged episode.
+#[test]
+fn go1_episode_states_of_the_old_form_or_damaged_are_refused_clearly() {
+    for name in ["velocity", "handstand", "imitation"] {
+        let mut t = tasks::make(name).unwrap();
+        t.reset_obs(Some(1));
+        let saved = t.save_state();
+        assert!(saved.task.is_some(), "{name} saves its episode as serde data");
+
+        let mut flat = saved.clone();
+        flat.task = None;
+        flat.extra.extend([0.0; 20]);
+        let err = t.load_state(&flat).unwrap_err().to_string();
+        assert!(err.contains(name) && err.contains("flat list") && err.contains("train again"), "{name}: {err}");
+
+        let mut damaged = saved.clone();
+        damaged.task = Some(serde_json::json!({ "fell": "yes" }));
+        let err = t.load_state(&damaged).unwrap_err().to_string();
+        assert!(err.contains("episode state does not parse"), "{name}: {err}");
+
+        t.load_state(&saved).unwrap();
+    }
+}
