@@ -34,10 +34,10 @@
 //! `--set task.upright_start=0` to measure the rise.
 
 use crate::mujoco_env::Physics;
-use crate::quadruped::{BaseState, JOINTS, Quadruped, dof_pos_limits, weigh, write_obs};
+use crate::quadruped::{BaseState, JOINTS, Quadruped, dof_pos_limits, episode_steps, weigh, write_obs};
 use crate::reward_table::reward_table;
 use crate::robot::{ActuationConfig, DomainRandomization, bool_or_table};
-use crate::{BoxSpace, StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
+use crate::{StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -229,10 +229,7 @@ pub fn squared_distance(q: &[f64], reference: &[f64]) -> f64 {
 impl Handstand {
     pub fn new(cfg: HandstandConfig) -> Result<Self, TaskError> {
         let config = |reason: String| TaskError::Config { task: NAME, reason };
-        let steps = (cfg.episode_s / cfg.actuation.ctrl_dt).round() as usize;
-        if steps == 0 {
-            return Err(config("task.episode_s must be at least one ctrl_dt".into()));
-        }
+        let steps = episode_steps(NAME, cfg.episode_s, cfg.actuation.ctrl_dt)?;
         if !(0.0..=1.0).contains(&cfg.upright_start) {
             return Err(config(format!("task.upright_start = {} must be a probability in [0, 1]", cfg.upright_start)));
         }
@@ -260,16 +257,7 @@ impl Handstand {
                 go1.robot.action_centre[j] += offset;
             }
         }
-        let spec = TaskSpec {
-            name: NAME,
-            observation: BoxSpace::symmetric(OBS_DIM, f32::INFINITY),
-            action: BoxSpace::symmetric(ACT_DIM, 100.0),
-            control_dt: cfg.actuation.ctrl_dt,
-            max_episode_steps: steps,
-            substeps: go1.robot.sim.frame_skip,
-            reward_terms: TERMS,
-            critic_obs_dim: 0,
-        };
+        let spec = go1.task_spec(NAME, OBS_DIM, TERMS, steps, 0);
         Ok(Self { cfg, go1, spec, ep: Episode::new(), terms: [0.0; N_TERMS] })
     }
 

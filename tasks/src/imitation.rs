@@ -49,11 +49,11 @@
 //! quaternion (wxyz, w ≥ 0), both in the robot's heading frame, and the 12 joint angles.
 
 use crate::mujoco_env::{Physics, object_id, shared_model};
-use crate::quadruped::{FOOT_RADIUS, Quadruped, write_obs};
+use crate::quadruped::{FOOT_RADIUS, Quadruped, episode_steps, write_obs};
 use crate::reward_table::reward_table;
 use crate::robot::{ActuationConfig, DomainRandomization, Robot, bool_or_table};
 use crate::rotation::*;
-use crate::{BoxSpace, StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
+use crate::{StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
 use mujoco_rs::prelude::*;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -551,10 +551,7 @@ impl Imitation {
     }
 
     pub fn new(cfg: ImitationConfig) -> Result<Self, TaskError> {
-        let steps = (cfg.episode_s / cfg.actuation.ctrl_dt).round() as usize;
-        if steps == 0 {
-            return Err(TaskError::Config { task: NAME, reason: "task.episode_s must be at least one ctrl_dt".into() });
-        }
+        let steps = episode_steps(NAME, cfg.episode_s, cfg.actuation.ctrl_dt)?;
         if !(0.0..=1.0).contains(&cfg.ref_state_init_prob) {
             return Err(TaskError::Config {
                 task: NAME,
@@ -574,16 +571,7 @@ impl Imitation {
         let foot_sites = go1.ids.foot_sites;
         let calves = [calf("FR")?, calf("FL")?, calf("RR")?, calf("RL")?];
         let floor = object_id(m, NAME, MjtObjBase::mjOBJ_GEOM, "floor")?;
-        let spec = TaskSpec {
-            name: NAME,
-            observation: BoxSpace::symmetric(OBS_DIM, f32::INFINITY),
-            action: BoxSpace::symmetric(ACT_DIM, 100.0),
-            control_dt: cfg.actuation.ctrl_dt,
-            max_episode_steps: steps,
-            substeps: go1.robot.sim.frame_skip,
-            reward_terms: TERMS,
-            critic_obs_dim: 0,
-        };
+        let spec = go1.task_spec(NAME, OBS_DIM, TERMS, steps, 0);
         let (frame, vel) = motion.at(0.0);
         let reference = Reference { time: 0.0, frame, vel, feet: [[0.0; 3]; 4] };
         Ok(Self {

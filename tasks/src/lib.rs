@@ -6,6 +6,7 @@
 //! function; [`registry`] maps names to constructors; [`VecEnv`] steps N copies on all cores.
 
 pub mod ant;
+pub mod commands;
 pub mod handstand;
 pub mod imitation;
 pub mod lunar;

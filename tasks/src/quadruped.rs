@@ -4,7 +4,7 @@
 
 use crate::mujoco_env::{object_id, sensor_adr, shared_model};
 use crate::robot::{ActuationConfig, DomainRandomization, Robot, uniform_noise};
-use crate::{TaskError, TaskState};
+use crate::{BoxSpace, TaskError, TaskSpec, TaskState};
 use mujoco_rs::prelude::*;
 use serde::{Serialize, de::DeserializeOwned};
 
@@ -195,6 +195,51 @@ impl Quadruped {
         Ok(episode)
     }
 
+    /// A Go1 task's spec: the observation unbounded, the actions clipped at ±100 as legged_gym
+    /// clips them (the policy's own scale is ~1), one policy step of the actuation's `ctrl_dt`.
+    pub fn task_spec(
+        &self,
+        name: &'static str,
+        obs_dim: usize,
+        reward_terms: &'static [&'static str],
+        max_episode_steps: usize,
+        critic_obs_dim: usize,
+    ) -> TaskSpec {
+        TaskSpec {
+            name,
+            observation: BoxSpace::symmetric(obs_dim, f32::INFINITY),
+            action: BoxSpace::symmetric(JOINTS, 100.0),
+            control_dt: self.robot.actuation.ctrl_dt,
+            max_episode_steps,
+            substeps: self.robot.sim.frame_skip,
+            reward_terms,
+            critic_obs_dim,
+        }
+    }
+
+    /// [`Quadruped::noisy_proprioception`] without the noise, for a privileged critic.
+    pub fn proprioception(&self, between: &[f64], last_action: &[f64]) -> Vec<f64> {
+        let b = self.base_state();
+        let mut o = Vec::with_capacity(9 + between.len() + 3 * JOINTS + 7);
+        o.extend(b.lin_vel.map(|v| 2.0 * v));
+        o.extend(b.ang_vel.map(|v| 0.25 * v));
+        o.extend(b.gravity);
+        o.extend_from_slice(between);
+        o.extend(self.joint_pos().iter().zip(&self.robot.default_pose).map(|(q, d)| q - d));
+        o.extend(self.joint_vel().map(|v| 0.05 * v));
+        o.extend_from_slice(last_action);
+        o
+    }
+
+    /// What only a privileged critic sees: the foot contacts (4), the trunk height, and the
+    /// episode's draw of floor friction and trunk mass scale.
+    pub fn privileged_state(&self) -> [f64; 7] {
+        let c = self.foot_contacts().map(|c| c as u8 as f64);
+        let trunk = self.ids.trunk;
+        let draw = &self.robot.draw;
+        [c[0], c[1], c[2], c[3], self.robot.sim.data.xpos()[trunk][2], draw.friction, draw.mass_scale[trunk - 1]]
+    }
+
     /// legged_gym's proprioception with the DR's uniform sensor noise, in raw units before the
     /// scaling: base linear velocity ·2, angular velocity ·0.25, projected gravity, then (after
     /// `between`, e.g. a command) joint angles − default, joint velocities ·0.05, last action.
@@ -230,6 +275,15 @@ pub fn write_obs(values: impl IntoIterator<Item = f64>, obs: &mut [f32]) {
 /// How far joints are beyond their soft limits, summed.
 pub fn dof_pos_limits(q: &[f64], soft: &[[f64; 2]]) -> f64 {
     q.iter().zip(soft).map(|(q, [lo, hi])| (lo - q).max(0.0) + (q - hi).max(0.0)).sum()
+}
+
+/// The policy steps in an episode of `episode_s` seconds (an error if that is none).
+pub fn episode_steps(task: &'static str, episode_s: f64, ctrl_dt: f64) -> Result<usize, TaskError> {
+    let steps = (episode_s / ctrl_dt).round() as usize;
+    if steps == 0 {
+        return Err(TaskError::Config { task, reason: "task.episode_s must be at least one ctrl_dt".into() });
+    }
+    Ok(steps)
 }
 
 /// The weighted terms (`scale · raw · dt`) and their total, the last term being the

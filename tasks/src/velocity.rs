@@ -7,12 +7,14 @@
 //! joint angles − default, joint velocities ·0.05, last action; noise is added in raw units
 //! before the scaling (legged_gym scales its noise by the same factors, so this is the same).
 
+pub use crate::commands::CommandConfig;
+use crate::commands::TrackingErrors;
 use crate::mujoco_env::Physics;
 pub use crate::quadruped::{BaseState, LEGS, dof_pos_limits, weigh};
-use crate::quadruped::{Quadruped, write_obs};
+use crate::quadruped::{Quadruped, episode_steps, write_obs};
 use crate::reward_table::reward_table;
 use crate::robot::{ActuationConfig, DomainRandomization, Robot, bool_or_table};
-use crate::{BoxSpace, StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
+use crate::{StepResult, Task, TaskError, TaskParams, TaskSpec, TaskState, reseed};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -62,33 +64,6 @@ reward_table! { RewardScales, s: StepContext;
     /// A1 override −10.
     dof_pos_limits = -10.0 => dof_pos_limits(&s.dof_pos, s.soft_limits),
     termination = 0.0 => (s.terminated && !s.truncated) as u8 as f64,
-}
-
-/// Command sampling (`[task.commands]`), legged_gym's `commands` without the heading mode: the
-/// yaw rate is commanded directly.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct CommandConfig {
-    /// Uniform ranges, m/s and rad/s (legged_gym: [−1, 1] each).
-    pub lin_vel_x: [f64; 2],
-    pub lin_vel_y: [f64; 2],
-    pub ang_vel_yaw: [f64; 2],
-    /// Seconds between resamplings (legged_gym 10).
-    pub resample_s: f64,
-    /// Planar commands with ‖(vx, vy)‖ at or below this are zeroed (legged_gym 0.2).
-    pub zero_below: f64,
-}
-
-impl Default for CommandConfig {
-    fn default() -> Self {
-        Self {
-            lin_vel_x: [-1.0, 1.0],
-            lin_vel_y: [-1.0, 1.0],
-            ang_vel_yaw: [-1.0, 1.0],
-            resample_s: 10.0,
-            zero_below: 0.2,
-        }
-    }
 }
 
 /// The `[task]` options of `velocity`.
@@ -152,9 +127,8 @@ struct Episode {
     last_contacts: [bool; 4],
     /// Steps since the command last changed.
     since_command: usize,
-    /// Sums of |v − cmd| (x, y, yaw) over the tracked steps, their count, and the fall flag.
-    err_sum: [f64; 3],
-    tracked: usize,
+    /// The tracking errors once each command has settled, and the fall flag.
+    errors: TrackingErrors,
     fell: bool,
 }
 
@@ -168,23 +142,8 @@ pub struct Velocity {
 
 impl Velocity {
     pub fn new(cfg: VelocityConfig) -> Result<Self, TaskError> {
-        let steps = (cfg.episode_s / cfg.actuation.ctrl_dt).round() as usize;
-        if steps == 0 {
-            return Err(TaskError::Config { task: NAME, reason: "task.episode_s must be at least one ctrl_dt".into() });
-        }
-        for (name, [lo, hi]) in [
-            ("lin_vel_x", cfg.commands.lin_vel_x),
-            ("lin_vel_y", cfg.commands.lin_vel_y),
-            ("ang_vel_yaw", cfg.commands.ang_vel_yaw),
-        ] {
-            if lo > hi {
-                let reason = format!("task.commands.{name} = [{lo}, {hi}] must have lo <= hi");
-                return Err(TaskError::Config { task: NAME, reason });
-            }
-        }
-        if cfg.commands.resample_s <= 0.0 {
-            return Err(TaskError::Config { task: NAME, reason: "task.commands.resample_s must be positive".into() });
-        }
+        let steps = episode_steps(NAME, cfg.episode_s, cfg.actuation.ctrl_dt)?;
+        cfg.commands.validate(NAME)?;
         let go1 = Quadruped::new(
             NAME,
             cfg.actuation.clone(),
@@ -192,17 +151,7 @@ impl Velocity {
             steps,
             cfg.soft_dof_pos_limit,
         )?;
-        let spec = TaskSpec {
-            name: NAME,
-            observation: BoxSpace::symmetric(OBS_DIM, f32::INFINITY),
-            // legged_gym clips actions at ±100; the policy's own scale is ~1.
-            action: BoxSpace::symmetric(ACT_DIM, 100.0),
-            control_dt: cfg.actuation.ctrl_dt,
-            max_episode_steps: steps,
-            substeps: go1.robot.sim.frame_skip,
-            reward_terms: TERMS,
-            critic_obs_dim: if cfg.privileged_critic { CRITIC_OBS_DIM } else { 0 },
-        };
+        let spec = go1.task_spec(NAME, OBS_DIM, TERMS, steps, if cfg.privileged_critic { CRITIC_OBS_DIM } else { 0 });
         Ok(Self { cfg, go1, spec, ep: Episode::default(), terms: [0.0; N_TERMS] })
     }
 
@@ -238,22 +187,14 @@ impl Velocity {
         self.go1.base_state()
     }
 
-    /// Draw a command from the configured ranges (zeroing small planar ones).
+    /// Draw a command from the configured ranges.
     fn sample_command(&mut self) {
-        let c = &self.cfg.commands;
-        let rng = &mut self.go1.robot.sim.rng;
-        let mut u = |[lo, hi]: [f64; 2]| if lo == hi { lo } else { rng.random_range(lo..hi) };
-        let mut cmd = [u(c.lin_vel_x), u(c.lin_vel_y), u(c.ang_vel_yaw)];
-        if cmd[0].hypot(cmd[1]) <= c.zero_below {
-            cmd[0] = 0.0;
-            cmd[1] = 0.0;
-        }
-        self.set_command(cmd);
+        let command = self.cfg.commands.sample(&mut self.go1.robot.sim.rng);
+        self.set_command(command);
     }
 
     fn observe(&mut self, obs: &mut [f32]) {
-        let c = self.ep.command;
-        let o = self.go1.noisy_proprioception(&[2.0 * c[0], 2.0 * c[1], 0.25 * c[2]], &self.ep.last_action);
+        let o = self.go1.noisy_proprioception(&command_obs(self.ep.command), &self.ep.last_action);
         write_obs(o, obs);
     }
 
@@ -293,14 +234,14 @@ impl Velocity {
     fn track(&mut self) {
         let settle = (self.cfg.metric_settle_s / self.cfg.actuation.ctrl_dt).round() as usize;
         if self.ep.since_command >= settle {
-            let b = self.base_state();
-            let c = self.ep.command;
-            self.ep.err_sum[0] += (b.lin_vel[0] - c[0]).abs();
-            self.ep.err_sum[1] += (b.lin_vel[1] - c[1]).abs();
-            self.ep.err_sum[2] += (b.ang_vel[2] - c[2]).abs();
-            self.ep.tracked += 1;
+            self.ep.errors.add(&self.base_state(), self.ep.command);
         }
     }
+}
+
+/// The command as the policy sees it: legged_gym's scales (2, 2, 0.25).
+fn command_obs(c: [f64; 3]) -> [f64; 3] {
+    [2.0 * c[0], 2.0 * c[1], 0.25 * c[2]]
 }
 
 /// `exp(−‖cmd_xy − v_xy‖² / σ)`.
@@ -415,34 +356,15 @@ impl Task for Velocity {
         if out.len() < CRITIC_OBS_DIM {
             return;
         }
-        let b = self.base_state();
-        let c = self.ep.command;
-        let mut o: Vec<f64> = Vec::with_capacity(CRITIC_OBS_DIM);
-        o.extend(b.lin_vel.map(|v| 2.0 * v));
-        o.extend(b.ang_vel.map(|v| 0.25 * v));
-        o.extend(b.gravity);
-        o.extend([2.0 * c[0], 2.0 * c[1], 0.25 * c[2]]);
-        let robot = &self.go1.robot;
-        o.extend(self.go1.joint_pos().iter().zip(&robot.default_pose).map(|(q, d)| q - d));
-        o.extend(self.go1.joint_vel().map(|v| 0.05 * v));
-        o.extend(self.ep.last_action);
-        o.extend(self.go1.foot_contacts().map(|c| c as u8 as f64));
-        let trunk = self.go1.ids.trunk;
-        o.push(robot.sim.data.xpos()[trunk][2]);
-        o.push(robot.draw.friction);
-        o.push(robot.draw.mass_scale[trunk - 1]);
+        let mut o = self.go1.proprioception(&command_obs(self.ep.command), &self.ep.last_action);
+        o.extend(self.go1.privileged_state());
         write_obs(o, out);
     }
 
     fn episode_metrics(&self) -> Vec<(&'static str, f64)> {
-        let n = self.ep.tracked.max(1) as f64;
-        let tracked = |i: usize| if self.ep.tracked == 0 { f64::NAN } else { self.ep.err_sum[i] / n };
-        vec![
-            ("vx_error", tracked(0)),
-            ("vy_error", tracked(1)),
-            ("yaw_rate_error", tracked(2)),
-            ("fall", self.ep.fell as u8 as f64),
-        ]
+        let mut metrics = self.ep.errors.metrics().to_vec();
+        metrics.push(("fall", self.ep.fell as u8 as f64));
+        metrics
     }
 
     fn randomization(&self) -> Vec<(String, f64)> {
