@@ -176,6 +176,15 @@ pub fn caps_terms(
 pub struct Caps;
 
 impl crate::regularizer::LossTerms for Caps {
+    fn name(&self) -> &'static str {
+        "caps"
+    }
+
+    fn check(&self, p: &crate::MethodParams) -> std::result::Result<Vec<String>, String> {
+        p.caps.validate().map_err(|e| format!("params.caps: {e}"))?;
+        Ok(p.caps.is_noop().map(|w| format!("params.caps: {w}")).into_iter().collect())
+    }
+
     fn loss_terms(&self, b: &crate::regularizer::Minibatch, rng: &mut Rng) -> Result<Vec<(&'static str, Tensor)>> {
         let cfg = &b.params.caps;
         let t = caps_terms(b.mean, b.obs, b.next_obs, b.not_done, b.mean_obs, cfg, rng)?;

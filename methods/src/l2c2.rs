@@ -214,6 +214,15 @@ pub fn l2c2_terms(
 pub struct L2c2;
 
 impl crate::regularizer::LossTerms for L2c2 {
+    fn name(&self) -> &'static str {
+        "l2c2"
+    }
+
+    fn check(&self, p: &crate::MethodParams) -> std::result::Result<Vec<String>, String> {
+        p.l2c2.validate().map_err(|e| format!("params.l2c2: {e}"))?;
+        Ok(p.l2c2.is_noop().map(|w| format!("params.l2c2: {w}")).into_iter().collect())
+    }
+
     fn loss_terms(&self, b: &crate::regularizer::Minibatch, rng: &mut Rng) -> Result<Vec<(&'static str, Tensor)>> {
         let t = l2c2_terms(
             b.mean,

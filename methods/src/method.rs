@@ -22,12 +22,23 @@ pub enum Architecture {
     Lipsnet,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Regularizer {
-    None,
-    Caps,
-    L2c2,
+/// A regulariser of PPO's loss, or none: a handle on [`crate::regularizer`]'s registry, equal
+/// by name.
+#[derive(Clone, Copy)]
+pub struct Regularizer(Option<&'static dyn crate::regularizer::LossTerms>);
+
+impl PartialEq for Regularizer {
+    fn eq(&self, other: &Self) -> bool {
+        self.name() == other.name()
+    }
+}
+
+impl Eq for Regularizer {}
+
+impl std::fmt::Debug for Regularizer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 impl Architecture {
@@ -78,36 +89,47 @@ impl Architecture {
 }
 
 impl Regularizer {
-    pub const ALL: [Regularizer; 3] = [Self::None, Self::Caps, Self::L2c2];
+    pub const NONE: Self = Self(None);
+    pub const CAPS: Self = Self(Some(&crate::caps::Caps));
+    pub const L2C2: Self = Self(Some(&crate::l2c2::L2c2));
 
-    /// The registry of regularisers: the loss terms this one adds to PPO's (none for `None`).
+    /// None, then the regularisers that ship.
+    pub fn built_in() -> Vec<Self> {
+        std::iter::once(Self::NONE).chain(crate::regularizer::BUILT_IN.iter().map(|t| Self(Some(*t)))).collect()
+    }
+
+    /// [`Regularizer::built_in`] and those registered at run time.
+    pub fn all() -> Vec<Self> {
+        let mut all = Self::built_in();
+        all.extend(crate::regularizer::registered().into_iter().map(|t| Self(Some(t))));
+        all
+    }
+
+    /// The regulariser of this name (`none` included).
+    pub fn named(name: &str) -> Option<Self> {
+        if name == "none" { Some(Self::NONE) } else { crate::regularizer::find(name).map(|t| Self(Some(t))) }
+    }
+
+    /// The loss terms this one adds to PPO's (none for `NONE`).
     pub fn loss_terms(self) -> Option<&'static dyn crate::regularizer::LossTerms> {
-        match self {
-            Self::None => None,
-            Self::Caps => Some(&crate::caps::Caps),
-            Self::L2c2 => Some(&crate::l2c2::L2c2),
-        }
+        self.0
     }
 
     pub fn name(self) -> &'static str {
-        match self {
-            Self::None => "none",
-            Self::Caps => "caps",
-            Self::L2c2 => "l2c2",
-        }
+        self.0.map_or("none", |t| t.name())
     }
 }
 
 /// The paper's eight methods: (preset name, architecture, regulariser).
 pub const PRESETS: &[(&str, Architecture, Regularizer)] = &[
-    ("vanilla", Architecture::Mlp, Regularizer::None),
-    ("caps", Architecture::Mlp, Regularizer::Caps),
-    ("l2c2", Architecture::Mlp, Regularizer::L2c2),
-    ("local_sn", Architecture::LocalSn, Regularizer::None),
-    ("liu_lipschitz", Architecture::LiuLipschitz, Regularizer::None),
-    ("lipsnet", Architecture::Lipsnet, Regularizer::None),
-    ("lipsnet_caps", Architecture::Lipsnet, Regularizer::Caps),
-    ("lipsnet_l2c2", Architecture::Lipsnet, Regularizer::L2c2),
+    ("vanilla", Architecture::Mlp, Regularizer::NONE),
+    ("caps", Architecture::Mlp, Regularizer::CAPS),
+    ("l2c2", Architecture::Mlp, Regularizer::L2C2),
+    ("local_sn", Architecture::LocalSn, Regularizer::NONE),
+    ("liu_lipschitz", Architecture::LiuLipschitz, Regularizer::NONE),
+    ("lipsnet", Architecture::Lipsnet, Regularizer::NONE),
+    ("lipsnet_caps", Architecture::Lipsnet, Regularizer::CAPS),
+    ("lipsnet_l2c2", Architecture::Lipsnet, Regularizer::L2C2),
 ];
 
 /// A method name ending in this (`vanilla_no_dr`) is that method trained without the task's
@@ -129,11 +151,11 @@ pub fn parse(name: &str) -> Result<(Architecture, Regularizer), String> {
         return Ok((*a, *r));
     }
     let arch = |s: &str| Architecture::ALL.into_iter().find(|a| a.name() == s);
-    let reg = |s: &str| Regularizer::ALL.into_iter().find(|r| r.name() == s);
+    let reg = Regularizer::named;
     let unknown = || {
         let presets: Vec<&str> = PRESETS.iter().map(|p| p.0).collect();
         let archs: Vec<&str> = Architecture::ALL.iter().map(|a| a.name()).collect();
-        let regs: Vec<&str> = Regularizer::ALL.iter().map(|r| r.name()).collect();
+        let regs: Vec<&str> = Regularizer::all().into_iter().map(Regularizer::name).collect();
         format!(
             "unknown method '{name}'; use a preset ({}) or ARCHITECTURE+REGULARIZER with architecture one of {} and regularizer one of {}",
             presets.join(", "),
@@ -143,7 +165,7 @@ pub fn parse(name: &str) -> Result<(Architecture, Regularizer), String> {
     };
     match name.split_once('+') {
         Some((a, r)) => Ok((arch(a.trim()).ok_or_else(unknown)?, reg(r.trim()).ok_or_else(unknown)?)),
-        None => arch(name).map(|a| (a, Regularizer::None)).ok_or_else(unknown),
+        None => arch(name).map(|a| (a, Regularizer::NONE)).ok_or_else(unknown),
     }
 }
 
@@ -231,16 +253,8 @@ impl MethodParams {
     /// configuration that silently does nothing.
     pub fn check(&self, arch: Architecture, reg: Regularizer) -> Result<Vec<String>, String> {
         let mut warnings = Vec::new();
-        match reg {
-            Regularizer::None => {}
-            Regularizer::Caps => {
-                self.caps.validate().map_err(|e| format!("params.caps: {e}"))?;
-                warnings.extend(self.caps.is_noop().map(|w| format!("params.caps: {w}")));
-            }
-            Regularizer::L2c2 => {
-                self.l2c2.validate().map_err(|e| format!("params.l2c2: {e}"))?;
-                warnings.extend(self.l2c2.is_noop().map(|w| format!("params.l2c2: {w}")));
-            }
+        if let Some(terms) = reg.loss_terms() {
+            warnings.extend(terms.check(self)?);
         }
         let positive = |name: &str, v: f64| {
             if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("{name} must be positive")) }
@@ -284,7 +298,7 @@ impl Method {
 
     /// Vanilla PPO with the Gymnasium defaults.
     pub fn vanilla() -> Self {
-        Self { architecture: Architecture::Mlp, regularizer: Regularizer::None, params: MethodParams::default() }
+        Self { architecture: Architecture::Mlp, regularizer: Regularizer::NONE, params: MethodParams::default() }
     }
 
     /// `architecture+regularizer`.
@@ -299,11 +313,11 @@ mod tests {
 
     #[test]
     fn presets_and_combinations_parse_and_typos_are_explained() {
-        assert_eq!(parse("lipsnet_l2c2"), Ok((Architecture::Lipsnet, Regularizer::L2c2)));
-        assert_eq!(parse("local_sn+caps"), Ok((Architecture::LocalSn, Regularizer::Caps)));
+        assert_eq!(parse("lipsnet_l2c2"), Ok((Architecture::Lipsnet, Regularizer::L2C2)));
+        assert_eq!(parse("local_sn+caps"), Ok((Architecture::LocalSn, Regularizer::CAPS)));
         assert_eq!(parse("lipsnet+l2c2"), parse("lipsnet_l2c2"));
         assert_eq!(parse("mlp+none"), parse("vanilla"));
-        assert_eq!(parse("liu_lipschitz"), Ok((Architecture::LiuLipschitz, Regularizer::None)));
+        assert_eq!(parse("liu_lipschitz"), Ok((Architecture::LiuLipschitz, Regularizer::NONE)));
         assert_eq!(parse("vanilla_no_dr"), parse("vanilla"));
         assert_eq!(parse("lipsnet+l2c2_no_dr"), parse("lipsnet_l2c2"));
         assert!(without_dr("vanilla_no_dr") && !without_dr("vanilla"));
@@ -312,7 +326,7 @@ mod tests {
         assert!(parse("vanila").is_err());
         // every architecture × regulariser is reachable
         for a in Architecture::ALL {
-            for r in Regularizer::ALL {
+            for r in Regularizer::built_in() {
                 assert_eq!(parse(&format!("{}+{}", a.name(), r.name())), Ok((a, r)));
             }
         }
@@ -324,9 +338,9 @@ mod tests {
         assert_eq!((g.caps.sigma, g.caps.lambda_t, g.caps.lambda_s), (0.1, 0.1, 0.5));
         assert_eq!((g.lipsnet.lambda, g.lipsnet.f_hidden.clone()), (0.1, vec![64, 64]));
         assert_eq!(g.l2c2.lambda_lower, 0.01, "Gymnasium preset deliberately departs from the printed 0.0");
-        assert!(g.check(Architecture::Mlp, Regularizer::L2c2).unwrap().is_empty());
+        assert!(g.check(Architecture::Mlp, Regularizer::L2C2).unwrap().is_empty());
         let literal = MethodParams { l2c2: L2C2Config::paper_gymnasium(), ..g.clone() };
-        assert_eq!(literal.check(Architecture::Mlp, Regularizer::L2c2).unwrap().len(), 1, "the no-op warns");
+        assert_eq!(literal.check(Architecture::Mlp, Regularizer::L2C2).unwrap().len(), 1, "the no-op warns");
         let h = MethodParams::paper(Family::Handstand);
         assert_eq!((h.lipsnet.lambda, h.lipsnet.f_hidden.clone()), (1e-4, vec![512, 256, 128]));
         assert_eq!(MethodParams::paper(Family::Velocity).liu_lipschitz.initial_lipschitz, 1.0);

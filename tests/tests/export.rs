@@ -57,7 +57,7 @@ fn pendulum_trained(method: Method) -> (Trainer, tasks::BoxSpace) {
 #[test]
 fn all_twelve_combinations_round_trip_through_tract() {
     for a in Architecture::ALL {
-        for r in Regularizer::ALL {
+        for r in Regularizer::built_in() {
             let label = format!("{}+{}", a.name(), r.name());
             let (method, _) = Method::new(&label, MethodParams::default()).unwrap();
             let (t, action) = pendulum_trained(method);

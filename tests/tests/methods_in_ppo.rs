@@ -17,7 +17,7 @@ fn all_twelve_combinations_train_without_nan_and_reload_identically() {
     let tmp = tempfile::tempdir().unwrap();
     let obs: Vec<f32> = (0..30).map(|i| ((i as f32) * 0.37).sin() * 2.0).collect();
     for a in Architecture::ALL {
-        for r in Regularizer::ALL {
+        for r in Regularizer::built_in() {
             let label = format!("{}+{}", a.name(), r.name());
             let m = method(a, r);
             let mut t = Trainer::new(&tasks::TaskParams::named("pendulum"), small(), m.clone(), 1).unwrap();
@@ -27,16 +27,12 @@ fn all_twelve_combinations_train_without_nan_and_reload_identically() {
                 assert!(it.method.values().all(|v| v.is_finite()), "{label}: {:?}", it.method);
             }
             let last = metrics.last().unwrap();
-            match r {
-                Regularizer::Caps => {
-                    assert!(last.method.contains_key("caps_temporal") && last.method.contains_key("caps_spatial"))
-                }
-                Regularizer::L2c2 => {
-                    assert!(last.method.contains_key("l2c2_actor") && last.method.contains_key("l2c2_critic"))
-                }
-                Regularizer::None => {
-                    assert!(!last.method.keys().any(|k| k.starts_with("caps") || k.starts_with("l2c2")))
-                }
+            let has = |key: &str| last.method.contains_key(key);
+            match r.name() {
+                "caps" => assert!(has("caps_temporal") && has("caps_spatial"), "{label}"),
+                "l2c2" => assert!(has("l2c2_actor") && has("l2c2_critic"), "{label}"),
+                "none" => assert!(!last.method.keys().any(|k| k.starts_with("caps") || k.starts_with("l2c2"))),
+                other => panic!("{label}: no check for the regulariser {other}"),
             }
             match a {
                 Architecture::Lipsnet => {
@@ -76,7 +72,7 @@ fn successor_pairs_for_caps_never_cross_an_episode_boundary() {
     // 2 envs × 300 steps with 200-step episodes: every env crosses a boundary.
     let cfg = PpoConfig { n_steps: 300, n_envs: 2, ..small() };
     let mut t =
-        Trainer::new(&tasks::TaskParams::named("pendulum"), cfg, method(Architecture::Mlp, Regularizer::Caps), 0)
+        Trainer::new(&tasks::TaskParams::named("pendulum"), cfg, method(Architecture::Mlp, Regularizer::CAPS), 0)
             .unwrap();
     let ro = t.collect_rollout().unwrap();
     let (n, d, envs) = (ro.dones.len(), 3, 2);

@@ -20,7 +20,7 @@ fn small() -> PpoConfig {
 #[test]
 fn all_twelve_combinations_run_a_velocity_iteration_without_nan() {
     for (i, a) in Architecture::ALL.into_iter().enumerate() {
-        for r in Regularizer::ALL {
+        for r in Regularizer::built_in() {
             let label = format!("{}+{}", a.name(), r.name());
             let params = MethodParams::paper(Family::Velocity);
             let (method, _) = Method::new(&label, params).unwrap();

@@ -340,7 +340,7 @@ mod tests {
                 .unwrap()
                 .resolved_method()
                 .unwrap();
-        assert_eq!(m.regularizer, methods::Regularizer::L2c2);
+        assert_eq!(m.regularizer, methods::Regularizer::L2C2);
         assert_eq!(warnings.len(), 1, "λ_lower = 0 turns L2C2 off and must warn");
     }
 

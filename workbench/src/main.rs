@@ -668,10 +668,11 @@ fn methods_cmd(family: &str) -> Result<()> {
         println!("  {:<14} [params.{}] {}", a.name(), a.name(), section(a.name())?);
     }
     println!("regularizers:");
-    for r in Regularizer::ALL {
-        match r {
-            Regularizer::None => println!("  {:<14} (no regulariser)", r.name()),
-            _ => println!("  {:<14} [params.{}] {}", r.name(), r.name(), section(r.name())?),
+    for r in Regularizer::all() {
+        if r == Regularizer::NONE {
+            println!("  {:<14} (no regulariser)", r.name());
+        } else {
+            println!("  {:<14} [params.{}] {}", r.name(), r.name(), section(r.name())?);
         }
     }
     println!("presets (the paper's eight; any ARCHITECTURE+REGULARIZER also works, e.g. local_sn+caps):");

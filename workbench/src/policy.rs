@@ -21,7 +21,7 @@ pub struct Policy {
     pub actor: ActorMean,
     pub log_std: Var,
     /// The value network: a plain MLP, or (with `params.local_sn.critic`) one whose output layer
-    /// is spectrally normalised; the actor-mean enum serves both, as they share their forms.
+    /// is spectrally normalised; the boxed actor-mean network serves both, as they share their forms.
     pub critic: ActorMean,
     pub params: ParamStore,
     /// With `ppo.obs_norm`: the running normaliser in front of actor and critic. Training
