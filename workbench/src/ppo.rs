@@ -674,8 +674,7 @@ impl Trainer {
 
     /// Collect `n_steps` transitions from every env with the current policy (SB3 `collect_rollouts`).
     pub fn collect_rollout(&mut self) -> Result<Rollout> {
-        let (n_envs, act_dim, obs_dim) = (self.cfg.n_envs, self.policy.act_dim, self.policy.obs_dim);
-        let spec = self.env.spec().clone();
+        let (n_envs, act_dim) = (self.cfg.n_envs, self.policy.act_dim);
         let total = self.cfg.n_steps * n_envs;
         let mut ro = Rollout {
             obs: Vec::with_capacity(total * self.policy.obs_dim),
@@ -688,122 +687,151 @@ impl Trainer {
             ..Default::default()
         };
         let mut step_out = VecStep::default();
-        let mut clipped = vec![0f32; n_envs * act_dim];
+        let bounds = self.env.spec().action.clone();
         let log_std: Vec<f32> = self.policy.log_std.as_tensor().to_vec1()?;
-        let std: Vec<f32> = log_std.iter().map(|l| l.exp()).collect();
         let logp_const: f64 = log_std.iter().map(|l| *l as f64).sum::<f64>() + act_dim as f64 * 0.918_938_533_204_672_7;
-        ro.std = std.clone();
+        ro.std = log_std.iter().map(|l| l.exp()).collect();
         for _ in 0..self.cfg.n_steps {
-            if let Some(norm) = &mut self.policy.obs_norm {
-                norm.update(&self.env.obs);
-            }
-            let net_obs = self.policy.normalize_obs(&self.env.obs).into_owned();
-            let critic_obs = match self.policy.critic_obs_dim {
-                None => None,
-                Some(_) => {
-                    if let Some(norm) = &mut self.policy.critic_obs_norm {
-                        norm.update(&self.env.critic_obs);
-                    }
-                    let critic_obs = self.policy.normalize_critic_obs(&self.env.critic_obs).into_owned();
-                    ro.critic_obs.extend_from_slice(&critic_obs);
-                    Some(critic_obs)
-                }
-            };
+            let (net_obs, critic_obs) = self.network_inputs(&mut ro);
             // One noise stream for the whole step, env after env, drawn before the workers start.
             let noise: Vec<f32> = (0..n_envs * act_dim).map(|_| StandardNormal.sample(&mut self.rng)).collect();
-            // Each block of envs runs the actor and the critic on its own rows on the env
-            // workers; a block's means, sampled actions and values come back through its slot.
-            let blocks = n_envs.div_ceil(ROLLOUT_BLOCK);
-            let outputs: Vec<Mutex<BlockOutput>> = (0..blocks).map(|_| Mutex::default()).collect();
-            let policy = &self.policy;
-            let act = |first: usize, rows: &mut [f32]| -> Result<()> {
-                let count = rows.len() / act_dim;
-                let obs = policy.obs_tensor(&net_obs[first * obs_dim..(first + count) * obs_dim])?;
-                let mean: Vec<f32> = policy.actor.forward(&obs, false)?.flatten_all()?.to_vec1()?;
-                let critic_input = match &critic_obs {
-                    None => obs,
-                    Some(all) => {
-                        let c = all.len() / n_envs;
-                        policy.critic_tensor(&all[first * c..(first + count) * c])?
-                    }
-                };
-                let values: Vec<f32> = policy.value(&critic_input, false)?.to_vec1()?;
-                let z = &noise[first * act_dim..(first + count) * act_dim];
-                let actions: Vec<f32> =
-                    mean.iter().zip(z).enumerate().map(|(i, (m, z))| m + std[i % act_dim] * z).collect();
-                rows.copy_from_slice(&actions);
-                for row in rows.chunks_mut(act_dim) {
-                    spec.action.clip(row);
-                }
-                *outputs[first / ROLLOUT_BLOCK].lock().expect("a rollout worker panicked") =
-                    BlockOutput { mean, actions, values };
-                Ok(())
-            };
-            self.env.act_and_step(ROLLOUT_BLOCK, &mut clipped, act, &mut step_out)?;
-            let mut values = Vec::with_capacity(n_envs);
-            for out in outputs {
-                let out = out.into_inner().expect("a rollout worker panicked");
-                ro.means.extend_from_slice(&out.mean);
-                ro.actions.extend_from_slice(&out.actions);
-                values.extend_from_slice(&out.values);
-            }
+            let values = self.act_and_step(&mut ro, &net_obs, critic_obs.as_deref(), &noise, &bounds, &mut step_out)?;
             ro.obs.extend_from_slice(&net_obs);
             for z in noise.chunks(act_dim) {
                 let sq: f64 = z.iter().map(|z| (*z as f64).powi(2)).sum();
                 ro.log_probs.push((-0.5 * sq - logp_const) as f32);
             }
-            // Bootstrap time-limit truncations with V(final obs), as SB3 does.
-            let truncated: Vec<usize> =
-                (0..n_envs).filter(|&e| step_out.truncated[e] && !step_out.terminated[e]).collect();
-            let mut rewards: Vec<f64> = step_out.rewards.iter().map(|r| r * self.cfg.reward_scale).collect();
-            // The successors in network units, with this step's statistics.
-            let final_obs = self.policy.normalize_obs(&step_out.final_obs);
-            let next_env_obs = self.policy.normalize_obs(&self.env.obs);
-            if !truncated.is_empty() {
-                let final_input = match self.policy.critic_obs_dim {
-                    None => self.policy.obs_tensor(&final_obs)?,
-                    Some(_) => {
-                        let critic_obs = self.policy.normalize_critic_obs(&step_out.final_critic_obs);
-                        self.policy.critic_tensor(&critic_obs)?
-                    }
-                };
-                let final_values: Vec<f32> = self.policy.value(&final_input, false)?.to_vec1()?;
-                for e in truncated {
-                    rewards[e] += self.cfg.gamma * final_values[e] as f64;
-                }
-            }
-            for e in 0..n_envs {
-                let done = step_out.terminated[e] || step_out.truncated[e];
-                let k = spec.reward_terms.len();
-                self.episodes.record(e, step_out.rewards[e], &step_out.terms[e * k..(e + 1) * k], done);
-                if done {
-                    self.episodes.record_metrics(&step_out.metrics[e]);
-                }
-                if done {
-                    let draw = self.env.tasks()[e].randomization();
-                    if !draw.is_empty() {
-                        self.new_draws.push((e, draw));
-                    }
-                }
-                ro.dones.push(done);
-                let successor = if done { &final_obs } else { &next_env_obs };
-                ro.next_obs.extend_from_slice(&successor[e * obs_dim..(e + 1) * obs_dim]);
-            }
+            let rewards = self.bootstrapped_rewards(&step_out)?;
+            self.record_step(&mut ro, &step_out);
             ro.rewards.extend_from_slice(&rewards);
             ro.values.extend_from_slice(&values);
         }
         // The last observation is counted into the statistics when the next rollout acts on it.
-        let last_input = match self.policy.critic_obs_dim {
-            None => self.policy.obs_tensor(&self.policy.normalize_obs(&self.env.obs))?,
-            Some(_) => self.policy.critic_tensor(&self.policy.normalize_critic_obs(&self.env.critic_obs))?,
-        };
-        let last_values: Vec<f32> = self.policy.value(&last_input, false)?.to_vec1()?;
+        let last_values = self.values_at(&self.env.obs, &self.env.critic_obs)?;
         let (adv, ret) =
             gae(&ro.rewards, &ro.values, &ro.dones, &last_values, n_envs, self.cfg.gamma, self.cfg.gae_lambda);
         ro.advantages = adv;
         ro.returns = ret;
         self.timesteps += total;
         Ok(ro)
+    }
+
+    /// This step's observations in network units: the normaliser updated with them first (under
+    /// `obs_norm`); the critic's own, for a privileged critic, also kept in the rollout.
+    fn network_inputs(&mut self, ro: &mut Rollout) -> (Vec<f32>, Option<Vec<f32>>) {
+        if let Some(norm) = &mut self.policy.obs_norm {
+            norm.update(&self.env.obs);
+        }
+        let net_obs = self.policy.normalize_obs(&self.env.obs).into_owned();
+        let critic_obs = self.policy.critic_obs_dim.map(|_| {
+            if let Some(norm) = &mut self.policy.critic_obs_norm {
+                norm.update(&self.env.critic_obs);
+            }
+            let critic_obs = self.policy.normalize_critic_obs(&self.env.critic_obs).into_owned();
+            ro.critic_obs.extend_from_slice(&critic_obs);
+            critic_obs
+        });
+        (net_obs, critic_obs)
+    }
+
+    /// Act with `mean + std · noise` (clipped to `bounds` for the envs) and step every env: each block of envs runs the actor and
+    /// the critic on its own rows on the env workers, and a block's means, sampled actions and
+    /// values come back through its slot. Keeps the means and the (unclipped) actions in the
+    /// rollout; returns the values.
+    fn act_and_step(
+        &mut self,
+        ro: &mut Rollout,
+        net_obs: &[f32],
+        critic_obs: Option<&[f32]>,
+        noise: &[f32],
+        bounds: &tasks::BoxSpace,
+        step_out: &mut VecStep,
+    ) -> Result<Vec<f32>> {
+        let (n_envs, act_dim, obs_dim) = (self.cfg.n_envs, self.policy.act_dim, self.policy.obs_dim);
+        let mut clipped = vec![0f32; n_envs * act_dim];
+        let blocks = n_envs.div_ceil(ROLLOUT_BLOCK);
+        let outputs: Vec<Mutex<BlockOutput>> = (0..blocks).map(|_| Mutex::default()).collect();
+        let (policy, std) = (&self.policy, &ro.std);
+        let act = |first: usize, rows: &mut [f32]| -> Result<()> {
+            let count = rows.len() / act_dim;
+            let obs = policy.obs_tensor(&net_obs[first * obs_dim..(first + count) * obs_dim])?;
+            let mean: Vec<f32> = policy.actor.forward(&obs, false)?.flatten_all()?.to_vec1()?;
+            let critic_input = match critic_obs {
+                None => obs,
+                Some(all) => {
+                    let c = all.len() / n_envs;
+                    policy.critic_tensor(&all[first * c..(first + count) * c])?
+                }
+            };
+            let values: Vec<f32> = policy.value(&critic_input, false)?.to_vec1()?;
+            let z = &noise[first * act_dim..(first + count) * act_dim];
+            let actions: Vec<f32> =
+                mean.iter().zip(z).enumerate().map(|(i, (m, z))| m + std[i % act_dim] * z).collect();
+            rows.copy_from_slice(&actions);
+            for row in rows.chunks_mut(act_dim) {
+                bounds.clip(row);
+            }
+            *outputs[first / ROLLOUT_BLOCK].lock().expect("a rollout worker panicked") =
+                BlockOutput { mean, actions, values };
+            Ok(())
+        };
+        self.env.act_and_step(ROLLOUT_BLOCK, &mut clipped, act, step_out)?;
+        let mut values = Vec::with_capacity(n_envs);
+        for out in outputs {
+            let out = out.into_inner().expect("a rollout worker panicked");
+            ro.means.extend_from_slice(&out.mean);
+            ro.actions.extend_from_slice(&out.actions);
+            values.extend_from_slice(&out.values);
+        }
+        Ok(values)
+    }
+
+    /// The step's rewards (times `reward_scale`), with each time-limit truncation bootstrapped
+    /// with V(final obs), as SB3 does.
+    fn bootstrapped_rewards(&self, step_out: &VecStep) -> Result<Vec<f64>> {
+        let truncated: Vec<usize> =
+            (0..self.cfg.n_envs).filter(|&e| step_out.truncated[e] && !step_out.terminated[e]).collect();
+        let mut rewards: Vec<f64> = step_out.rewards.iter().map(|r| r * self.cfg.reward_scale).collect();
+        if !truncated.is_empty() {
+            let final_values = self.values_at(&step_out.final_obs, &step_out.final_critic_obs)?;
+            for e in truncated {
+                rewards[e] += self.cfg.gamma * final_values[e] as f64;
+            }
+        }
+        Ok(rewards)
+    }
+
+    /// V of raw observations of every env (the critic's own, for a privileged critic), in
+    /// network units with the current statistics.
+    fn values_at(&self, obs: &[f32], critic_obs: &[f32]) -> Result<Vec<f32>> {
+        let input = match self.policy.critic_obs_dim {
+            None => self.policy.obs_tensor(&self.policy.normalize_obs(obs))?,
+            Some(_) => self.policy.critic_tensor(&self.policy.normalize_critic_obs(critic_obs))?,
+        };
+        Ok(self.policy.value(&input, false)?.to_vec1()?)
+    }
+
+    /// Per env: the episode log, a new DR draw at an episode's end, the done flag and the
+    /// successor observation (the final one where the episode ended) in network units.
+    fn record_step(&mut self, ro: &mut Rollout, step_out: &VecStep) {
+        let obs_dim = self.policy.obs_dim;
+        let final_obs = self.policy.normalize_obs(&step_out.final_obs);
+        let next_env_obs = self.policy.normalize_obs(&self.env.obs);
+        let k = self.env.spec().reward_terms.len();
+        for e in 0..self.cfg.n_envs {
+            let done = step_out.terminated[e] || step_out.truncated[e];
+            self.episodes.record(e, step_out.rewards[e], &step_out.terms[e * k..(e + 1) * k], done);
+            if done {
+                self.episodes.record_metrics(&step_out.metrics[e]);
+                let draw = self.env.tasks()[e].randomization();
+                if !draw.is_empty() {
+                    self.new_draws.push((e, draw));
+                }
+            }
+            ro.dones.push(done);
+            let successor = if done { &final_obs } else { &next_env_obs };
+            ro.next_obs.extend_from_slice(&successor[e * obs_dim..(e + 1) * obs_dim]);
+        }
     }
 
     /// `n_epochs` passes of shuffled minibatches over the rollout (SB3 `PPO.train`), on the
