@@ -615,6 +615,33 @@ struct CheckpointState {
     policy_sha256: Option<String>,
 }
 
+/// One minibatch's rows of a rollout (and of the per-row vectors derived from it).
+struct Rows<'a> {
+    ro: &'a Rollout,
+    batch: &'a [usize],
+    /// The advantages the update uses (normalised over the rollout, or as collected).
+    advantages: &'a [f32],
+    /// 1 where the step did not end an episode.
+    not_done: &'a [f32],
+}
+
+impl Rows<'_> {
+    /// The minibatch's rows of a row-major `(n, width)` array, in minibatch order.
+    fn gather(&self, src: &[f32], width: usize) -> Vec<f32> {
+        self.batch.iter().flat_map(|&i| src[i * width..(i + 1) * width].iter().copied()).collect()
+    }
+
+    /// The same as a `(B, width)` tensor.
+    fn tensor(&self, src: &[f32], width: usize) -> Result<Tensor> {
+        Ok(Tensor::from_vec(self.gather(src, width), (self.batch.len(), width), &Device::Cpu)?)
+    }
+
+    /// A per-row vector's minibatch rows as a `(B,)` tensor.
+    fn column(&self, src: &[f32]) -> Result<Tensor> {
+        Ok(Tensor::from_vec(self.gather(src, 1), self.batch.len(), &Device::Cpu)?)
+    }
+}
+
 /// What one block of envs' policy forward gives back in a rollout step.
 #[derive(Default)]
 struct BlockOutput {
@@ -852,127 +879,139 @@ impl Trainer {
     }
 
     fn update_minibatches(&mut self, ro: &Rollout) -> Result<UpdateStats> {
-        let (d, a) = (self.policy.obs_dim, self.policy.act_dim);
         let n = ro.rewards.len();
         let not_done: Vec<f32> = ro.dones.iter().map(|&done| if done { 0.0 } else { 1.0 }).collect();
         let mut stats = UpdateStats::default();
         let mut indices: Vec<usize> = (0..n).collect();
         // rsl_rl normalises the advantages over the whole rollout once (`compute_returns`).
         let batch_normalized;
-        let rollout_advantages = if self.cfg.normalize_advantage && self.cfg.advantage_norm == AdvantageNorm::Batch {
+        let advantages = if self.cfg.normalize_advantage && self.cfg.advantage_norm == AdvantageNorm::Batch {
             let adv = Tensor::from_slice(&ro.advantages, n, &Device::Cpu)?;
             batch_normalized = normalize(&adv)?.to_vec1::<f32>()?;
             &batch_normalized
         } else {
             &ro.advantages
         };
-        let per_minibatch_norm = self.cfg.normalize_advantage && self.cfg.advantage_norm == AdvantageNorm::Minibatch;
         let bounds = if self.cfg.bounds_loss_coef > 0.0 { Some(bounds_scale(&self.env.spec().action)?) } else { None };
         let (minibatch_size, minibatches) = self.cfg.minibatches(n);
         for _ in 0..self.cfg.n_epochs {
             shuffle(&mut indices, &mut self.rng);
             for batch in indices.chunks(minibatch_size).take(minibatches) {
-                let b = batch.len();
-                let gather = |src: &[f32], width: usize| -> Vec<f32> {
-                    batch.iter().flat_map(|&i| src[i * width..(i + 1) * width].iter().copied()).collect()
-                };
-                let obs = Tensor::from_vec(gather(&ro.obs, d), (b, d), &Device::Cpu)?;
-                let actions = Tensor::from_vec(gather(&ro.actions, a), (b, a), &Device::Cpu)?;
-                let old_log_prob = Tensor::from_vec(gather(&ro.log_probs, 1), b, &Device::Cpu)?;
-                let advantages = Tensor::from_vec(gather(rollout_advantages, 1), b, &Device::Cpu)?;
-                let returns = Tensor::from_vec(gather(&ro.returns, 1), b, &Device::Cpu)?;
-
-                let mean = self.policy.actor.forward(&obs, true)?;
-                let log_prob = self.policy.log_prob(&mean, &actions)?;
-                let values = match self.policy.critic_obs_dim {
-                    None => self.policy.value(&obs, true)?,
-                    Some(c) => {
-                        let critic_obs = Tensor::from_vec(gather(&ro.critic_obs, c), (b, c), &Device::Cpu)?;
-                        self.policy.value(&critic_obs, true)?
-                    }
-                };
-
-                // rsl_rl: the KL to the rollout-time policy sets this minibatch's learning rate.
-                if self.cfg.lr_schedule == LrSchedule::AdaptiveKl {
-                    let now: Vec<f32> = mean.detach().flatten_all()?.to_vec1()?;
-                    let kl = gaussian_kl(&gather(&ro.means, a), &ro.std, &now, &self.policy.std()?);
-                    self.optimizer.lr = adapt_learning_rate(self.optimizer.lr, kl, self.cfg.desired_kl);
-                    stats.add("adaptive_kl", kl);
-                }
-
-                let advantages = if per_minibatch_norm { normalize(&advantages)? } else { advantages };
-                let (policy_loss, ratio) =
-                    clipped_surrogate(&log_prob, &old_log_prob, &advantages, self.cfg.clip_range)?;
-                let value_loss = if self.cfg.clip_value_loss {
-                    let old_values = Tensor::from_vec(gather(&ro.values, 1), b, &Device::Cpu)?;
-                    value_loss(&values, &old_values, &returns, Some(self.cfg.clip_range))?
-                } else {
-                    (returns - &values)?.sqr()?.mean_all()?
-                };
-                let entropy_loss = self.policy.entropy()?.neg()?;
-                let mut loss =
-                    ((&policy_loss + (&entropy_loss * self.cfg.ent_coef)?)? + (&value_loss * self.cfg.vf_coef)?)?;
-
-                // rl_games' bounds loss and the method's own terms, each already weighted, added
-                // to the PPO loss.
-                let mut terms: Vec<(&'static str, Tensor)> = Vec::new();
-                if let Some((centre, half_range)) = &bounds {
-                    terms.push(("bounds_loss", (bounds_loss(&mean, centre, half_range)? * self.cfg.bounds_loss_coef)?));
-                }
-                if let Some(aux) = self.policy.actor.aux_loss(&obs)? {
-                    terms.push((self.policy.actor.aux_loss_name(), aux));
-                }
-                if let Some(regularizer) = self.method.regularizer.loss_terms() {
-                    let next_obs = Tensor::from_vec(gather(&ro.next_obs, d), (b, d), &Device::Cpu)?;
-                    let not_done = Tensor::from_vec(gather(&not_done, 1), b, &Device::Cpu)?;
-                    let policy = &self.policy;
-                    let mean_fn = |x: &Tensor| policy.actor.forward(x, true);
-                    // A privileged critic does not see the policy's observation that L2C2
-                    // perturbs, so its term is V(s) − V(s) = 0 there.
-                    let value_fn = |x: &Tensor| match policy.critic_obs_dim {
-                        None => policy.value(x, true),
-                        Some(_) => Ok(values.clone()),
-                    };
-                    // The std is detached: with a state-independent std the Hellinger term
-                    // would otherwise reward widening the policy, not smoothing it.
-                    let log_std = policy.log_std.as_tensor().detach();
-                    let batch = methods::regularizer::Minibatch {
-                        mean: &mean_fn,
-                        value: &value_fn,
-                        obs: &obs,
-                        next_obs: &next_obs,
-                        not_done: &not_done,
-                        mean_obs: &mean,
-                        values: &values,
-                        log_std: &log_std,
-                        params: &self.method.params,
-                    };
-                    terms.extend(regularizer.loss_terms(&batch, &mut self.rng)?);
-                }
-                for (_, t) in &terms {
-                    loss = (loss + t)?;
-                }
-
-                let grad_norm = self.optimizer.step(&loss.backward()?, Some(self.cfg.max_grad_norm))?;
-
-                let log_ratio = (&log_prob - &old_log_prob)?;
-                let approx_kl = scalar(&((ratio.clone() - 1.0)? - log_ratio)?.mean_all()?)?;
-                let clipped = scalar(
-                    &(ratio - 1.0)?.abs()?.gt(self.cfg.clip_range)?.to_dtype(candle_core::DType::F32)?.mean_all()?,
-                )?;
-                stats.add("policy_loss", scalar(&policy_loss)?);
-                stats.add("value_loss", scalar(&value_loss)?);
-                stats.add("entropy_loss", scalar(&entropy_loss)?);
-                stats.add("loss", scalar(&loss)?);
-                stats.add("approx_kl", approx_kl);
-                stats.add("clip_fraction", clipped);
-                stats.add("grad_norm", grad_norm);
-                for (name, t) in &terms {
-                    stats.add(name, scalar(t)?);
-                }
+                let rows = Rows { ro, batch, advantages, not_done: &not_done };
+                self.update_minibatch(&rows, bounds.as_ref(), &mut stats)?;
             }
         }
         Ok(stats)
+    }
+
+    /// One minibatch: the PPO losses and the method's terms, one Adam step, and their log.
+    fn update_minibatch(
+        &mut self,
+        rows: &Rows,
+        bounds: Option<&(Tensor, Tensor)>,
+        stats: &mut UpdateStats,
+    ) -> Result<()> {
+        let (d, a, ro) = (self.policy.obs_dim, self.policy.act_dim, rows.ro);
+        let obs = rows.tensor(&ro.obs, d)?;
+        let actions = rows.tensor(&ro.actions, a)?;
+        let old_log_prob = rows.column(&ro.log_probs)?;
+        let advantages = rows.column(rows.advantages)?;
+        let returns = rows.column(&ro.returns)?;
+
+        let mean = self.policy.actor.forward(&obs, true)?;
+        let log_prob = self.policy.log_prob(&mean, &actions)?;
+        let values = match self.policy.critic_obs_dim {
+            None => self.policy.value(&obs, true)?,
+            Some(c) => self.policy.value(&rows.tensor(&ro.critic_obs, c)?, true)?,
+        };
+
+        // rsl_rl: the KL to the rollout-time policy sets this minibatch's learning rate.
+        if self.cfg.lr_schedule == LrSchedule::AdaptiveKl {
+            let now: Vec<f32> = mean.detach().flatten_all()?.to_vec1()?;
+            let kl = gaussian_kl(&rows.gather(&ro.means, a), &ro.std, &now, &self.policy.std()?);
+            self.optimizer.lr = adapt_learning_rate(self.optimizer.lr, kl, self.cfg.desired_kl);
+            stats.add("adaptive_kl", kl);
+        }
+
+        let per_minibatch_norm = self.cfg.normalize_advantage && self.cfg.advantage_norm == AdvantageNorm::Minibatch;
+        let advantages = if per_minibatch_norm { normalize(&advantages)? } else { advantages };
+        let (policy_loss, ratio) = clipped_surrogate(&log_prob, &old_log_prob, &advantages, self.cfg.clip_range)?;
+        let value_loss = if self.cfg.clip_value_loss {
+            value_loss(&values, &rows.column(&ro.values)?, &returns, Some(self.cfg.clip_range))?
+        } else {
+            (returns - &values)?.sqr()?.mean_all()?
+        };
+        let entropy_loss = self.policy.entropy()?.neg()?;
+        let mut loss = ((&policy_loss + (&entropy_loss * self.cfg.ent_coef)?)? + (&value_loss * self.cfg.vf_coef)?)?;
+        let terms = self.method_terms(rows, &obs, &mean, &values, bounds)?;
+        for (_, t) in &terms {
+            loss = (loss + t)?;
+        }
+
+        let grad_norm = self.optimizer.step(&loss.backward()?, Some(self.cfg.max_grad_norm))?;
+
+        let log_ratio = (&log_prob - &old_log_prob)?;
+        let approx_kl = scalar(&((ratio.clone() - 1.0)? - log_ratio)?.mean_all()?)?;
+        let clipped =
+            scalar(&(ratio - 1.0)?.abs()?.gt(self.cfg.clip_range)?.to_dtype(candle_core::DType::F32)?.mean_all()?)?;
+        stats.add("policy_loss", scalar(&policy_loss)?);
+        stats.add("value_loss", scalar(&value_loss)?);
+        stats.add("entropy_loss", scalar(&entropy_loss)?);
+        stats.add("loss", scalar(&loss)?);
+        stats.add("approx_kl", approx_kl);
+        stats.add("clip_fraction", clipped);
+        stats.add("grad_norm", grad_norm);
+        for (name, t) in &terms {
+            stats.add(name, scalar(t)?);
+        }
+        Ok(())
+    }
+
+    /// rl_games' bounds loss, the architecture's own term and the regulariser's, each already
+    /// weighted, to be added to the PPO loss.
+    fn method_terms(
+        &mut self,
+        rows: &Rows,
+        obs: &Tensor,
+        mean: &Tensor,
+        values: &Tensor,
+        bounds: Option<&(Tensor, Tensor)>,
+    ) -> Result<Vec<(&'static str, Tensor)>> {
+        let mut terms: Vec<(&'static str, Tensor)> = Vec::new();
+        if let Some((centre, half_range)) = bounds {
+            terms.push(("bounds_loss", (bounds_loss(mean, centre, half_range)? * self.cfg.bounds_loss_coef)?));
+        }
+        if let Some(aux) = self.policy.actor.aux_loss(obs)? {
+            terms.push((self.policy.actor.aux_loss_name(), aux));
+        }
+        if let Some(regularizer) = self.method.regularizer.loss_terms() {
+            let next_obs = rows.tensor(&rows.ro.next_obs, self.policy.obs_dim)?;
+            let not_done = rows.column(rows.not_done)?;
+            let policy = &self.policy;
+            let mean_fn = |x: &Tensor| policy.actor.forward(x, true);
+            // A privileged critic does not see the policy's observation that L2C2
+            // perturbs, so its term is V(s) − V(s) = 0 there.
+            let value_fn = |x: &Tensor| match policy.critic_obs_dim {
+                None => policy.value(x, true),
+                Some(_) => Ok(values.clone()),
+            };
+            // The std is detached: with a state-independent std the Hellinger term
+            // would otherwise reward widening the policy, not smoothing it.
+            let log_std = policy.log_std.as_tensor().detach();
+            let batch = methods::regularizer::Minibatch {
+                mean: &mean_fn,
+                value: &value_fn,
+                obs,
+                next_obs: &next_obs,
+                not_done: &not_done,
+                mean_obs: mean,
+                values,
+                log_std: &log_std,
+                params: &self.method.params,
+            };
+            terms.extend(regularizer.loss_terms(&batch, &mut self.rng)?);
+        }
+        Ok(terms)
     }
 
     /// One rollout and one update, with the metrics of both.
