@@ -65,16 +65,30 @@ impl MetricsCsv {
         Ok(Self { file, wrote_header: false })
     }
 
-    /// Reopen keeping the header and the first `rows` rows (those up to a checkpoint).
+    /// Reopen keeping the header and the first `rows` rows (those up to a checkpoint). A row
+    /// torn by a crash (fewer fields than the header, or not the next iteration) ends what is
+    /// kept, with a warning if rows before the checkpoint are missing. The kept part is written
+    /// to a new file and moved into place, so a crash while reopening loses nothing.
     fn reopen(path: &Path, rows: usize) -> Result<Self> {
         let text = std::fs::read_to_string(path).unwrap_or_default();
-        let kept: Vec<&str> = text.lines().take(if text.is_empty() { 0 } else { 1 + rows }).collect();
-        let mut csv = Self::create(path)?;
-        for line in &kept {
-            writeln!(csv.file, "{line}")?;
+        let kept = whole_rows(&text, rows);
+        if !kept.is_empty() && kept.len() < 1 + rows {
+            eprintln!(
+                "warning: {} keeps {} of the {rows} rows before the checkpoint (a crash cut it short); training goes on from the checkpoint",
+                path.display(),
+                kept.len() - 1
+            );
         }
-        csv.wrote_header = !kept.is_empty();
-        Ok(csv)
+        let mut contents = kept.join("\n");
+        if !contents.is_empty() {
+            contents.push('\n');
+        }
+        write_atomic(path, contents.as_bytes())?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .with_context(|| format!("cannot reopen {}", path.display()))?;
+        Ok(Self { file, wrote_header: !kept.is_empty() })
     }
 
     fn append(&mut self, m: &IterationMetrics) -> Result<()> {
@@ -95,6 +109,23 @@ impl MetricsCsv {
         self.file.flush()?;
         Ok(())
     }
+}
+
+/// The header of a metrics CSV and its first `rows` whole rows: each with the header's field
+/// count and the next iteration number (1, 2, ...) first.
+fn whole_rows(text: &str, rows: usize) -> Vec<&str> {
+    let mut lines = text.lines();
+    let Some(header) = lines.next().filter(|h| !h.is_empty()) else { return Vec::new() };
+    let fields = header.split(',').count();
+    let mut kept = vec![header];
+    for (i, line) in lines.take(rows).enumerate() {
+        let whole = line.split(',').count() == fields && line.split(',').next() == Some((i + 1).to_string().as_str());
+        if !whole {
+            break;
+        }
+        kept.push(line);
+    }
+    kept
 }
 
 /// `randomization.csv`: the dynamics each training episode was drawn with, a row per episode.
@@ -119,10 +150,13 @@ impl DrawsCsv {
             })
             .map(|(_, l)| l)
             .collect();
-        let mut file = std::fs::File::create(&path).with_context(|| format!("cannot rewrite {}", path.display()))?;
-        for line in kept {
-            writeln!(file, "{line}")?;
-        }
+        // A new file moved into place: a crash while reopening loses nothing.
+        let contents: String = kept.iter().map(|l| format!("{l}\n")).collect();
+        write_atomic(&path, contents.as_bytes())?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .with_context(|| format!("cannot reopen {}", path.display()))?;
         Ok(Self { path, file: Some(file) })
     }
 
@@ -346,4 +380,28 @@ pub fn load(dir: &Path) -> Result<LoadedRun> {
     )?;
     policy.load(&model).with_context(|| format!("cannot load {}", model.display()))?;
     Ok(LoadedRun { dir: dir.to_path_buf(), config, policy })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_resumed_metrics_file_keeps_the_whole_rows_up_to_the_checkpoint_and_drops_a_torn_one() {
+        let text = "iteration,a,b\n1,0.5,2\n2,0.25,3\n3,0.1,4\n4,0.0";
+        assert_eq!(whole_rows(text, 2), ["iteration,a,b", "1,0.5,2", "2,0.25,3"]);
+        assert_eq!(whole_rows(text, 4).len(), 4, "the torn 4th row ends what is kept");
+        assert_eq!(whole_rows("iteration,a\n1,2\n3,4\n", 2).len(), 2, "a skipped iteration ends it too");
+        assert!(whole_rows("", 3).is_empty());
+
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(METRICS);
+        std::fs::write(&path, text).unwrap();
+        let mut csv = MetricsCsv::reopen(&path, 4).unwrap();
+        writeln!(csv.file, "4,0.0,5").unwrap();
+        drop(csv);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "iteration,a,b\n1,0.5,2\n2,0.25,3\n3,0.1,4\n4,0.0,5\n");
+        let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(leftovers.len(), 1, "no temporary file is left: {leftovers:?}");
+    }
 }
