@@ -7,6 +7,7 @@
 
 pub mod ant;
 pub mod commands;
+pub mod deploy;
 pub mod handstand;
 pub mod imitation;
 pub mod lunar;

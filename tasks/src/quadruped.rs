@@ -2,9 +2,10 @@
 //! named sensors, the base state from the IMU, floor contacts, soft joint limits, the noisy
 //! proprioceptive observation, and placing the robot just above the floor at reset.
 
+use crate::deploy::{self, DeployConfig, Deployment};
 use crate::mujoco_env::{object_id, sensor_adr, shared_model};
 use crate::robot::{ActuationConfig, DomainRandomization, Robot, uniform_noise};
-use crate::{BoxSpace, TaskError, TaskSpec, TaskState};
+use crate::{BoxSpace, TaskError, TaskParams, TaskSpec, TaskState};
 use mujoco_rs::prelude::*;
 use serde::{Serialize, de::DeserializeOwned};
 
@@ -295,4 +296,22 @@ pub fn weigh<const N: usize>(raw: &[f64; N], scales: &[f64; N], dt: f64, only_po
     let sum: f64 = w[..N - 1].iter().sum();
     let total = if only_positive { sum.max(0.0) } else { sum };
     (w, total + w[N - 1])
+}
+
+/// The Go1 tasks' deployment: `[deploy]`'s defaults (the paper's hardware stand-in), the
+/// episode length as `episode_s`, the motor curve and latency in `actuation`, and the paper's
+/// training randomisation widened.
+pub const DEPLOYMENT: Deployment = Deployment { defaults: DeployConfig::default, nominal: nominal_run, held_out };
+
+fn nominal_run(trained: &TaskParams, cfg: &DeployConfig) -> Result<TaskParams, TaskError> {
+    let mut task = trained.clone();
+    task.options.insert("episode_s".into(), toml::Value::Float(cfg.duration_s));
+    Ok(task)
+}
+
+fn held_out(trained: &TaskParams, cfg: &DeployConfig, latency: usize) -> Result<TaskParams, TaskError> {
+    let mut task = nominal_run(trained, cfg)?;
+    deploy::set_actuation(&mut task, latency, Some(cfg.motor_max_speed));
+    deploy::set_randomization(&mut task, &cfg.randomization(DomainRandomization::default()));
+    Ok(task)
 }

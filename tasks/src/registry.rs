@@ -1,6 +1,7 @@
 //! Task names -> constructors (with each task's default configuration).
 
 use crate::ant::{Ant, AntConfig};
+use crate::deploy::Deployment;
 use crate::imitation::Imitation;
 use crate::pendulum::{Pendulum, PendulumConfig};
 use crate::reacher::{Reacher, ReacherConfig};
@@ -20,6 +21,8 @@ pub struct TaskInfo {
     pub family: &'static str,
     /// Build the task from its `[task]` table (`TaskParams::parse` into the task's config).
     pub make: fn(&TaskParams) -> Result<Box<dyn Task>, TaskError>,
+    /// Deployment on held-out dynamics (`workbench deploy`), for the robots that have one.
+    pub deploy: Option<Deployment>,
 }
 
 /// The paper: "*Velocity* and *ShadowHand* are trained for 300M timesteps".
@@ -37,6 +40,7 @@ pub fn registry() -> &'static [TaskInfo] {
                 p.expect_none("pendulum")?;
                 Ok(Box::new(Pendulum::new(PendulumConfig::default())))
             },
+            deploy: None,
         },
         TaskInfo {
             name: "reacher",
@@ -48,6 +52,7 @@ pub fn registry() -> &'static [TaskInfo] {
                 p.expect_none("reacher")?;
                 Ok(Box::new(Reacher::new(ReacherConfig::default())?))
             },
+            deploy: None,
         },
         TaskInfo {
             name: "ant",
@@ -59,6 +64,7 @@ pub fn registry() -> &'static [TaskInfo] {
                 p.expect_none("ant")?;
                 Ok(Box::new(Ant::new(AntConfig::default())?))
             },
+            deploy: None,
         },
         TaskInfo {
             name: "lunar",
@@ -70,6 +76,7 @@ pub fn registry() -> &'static [TaskInfo] {
                 p.expect_none("lunar")?;
                 Ok(Box::new(crate::lunar::Lunar::new()?))
             },
+            deploy: None,
         },
         TaskInfo {
             name: "shadow_hand",
@@ -78,6 +85,7 @@ pub fn registry() -> &'static [TaskInfo] {
             paper_steps: PAPER_SHADOW_HAND_STEPS,
             family: "shadow_hand",
             make: |p| Ok(Box::new(crate::shadow_hand::ShadowHand::from_params(p)?)),
+            deploy: Some(crate::shadow_hand::DEPLOYMENT),
         },
         TaskInfo {
             name: "velocity",
@@ -86,6 +94,7 @@ pub fn registry() -> &'static [TaskInfo] {
             paper_steps: 300_000_000,
             family: "velocity",
             make: |p| Ok(Box::new(Velocity::from_params(p)?)),
+            deploy: Some(crate::quadruped::DEPLOYMENT),
         },
         TaskInfo {
             name: "handstand",
@@ -94,6 +103,7 @@ pub fn registry() -> &'static [TaskInfo] {
             paper_steps: 150_000_000,
             family: "handstand",
             make: |p| Ok(Box::new(crate::handstand::Handstand::from_params(p)?)),
+            deploy: Some(crate::quadruped::DEPLOYMENT),
         },
         TaskInfo {
             name: "imitation",
@@ -103,6 +113,7 @@ pub fn registry() -> &'static [TaskInfo] {
             paper_steps: 150_000_000,
             family: "motion_imitation",
             make: |p| Ok(Box::new(Imitation::from_params(p)?)),
+            deploy: Some(crate::quadruped::DEPLOYMENT),
         },
     ]
 }

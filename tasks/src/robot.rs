@@ -311,6 +311,9 @@ pub struct Robot {
     /// The geom whose sliding friction DR draws (the quadrupeds' floor, the hand's cube); it
     /// has `priority` in the model, so its value is the contact's.
     friction_geom: usize,
+    /// The first velocity of the model's free joint, which a push kicks (the Go1's trunk at
+    /// 0, the hand's cube after the hand's joints); `None` if the model has none.
+    free_dof: Option<usize>,
     /// Position servos' targets stay within their `ctrlrange`.
     target_range: Option<Vec<[f64; 2]>>,
     pub draw: DynamicsDraw,
@@ -344,6 +347,16 @@ impl Robot {
         let friction_geom = model
             .name_to_id(MjtObjBase::mjOBJ_GEOM, friction_geom)
             .ok_or_else(|| missing(&format!("geom '{friction_geom}'")))?;
+        let free_dof = (0..model.ffi().njnt as usize)
+            .find(|&j| model.jnt_type()[j] == MjtJoint::mjJNT_FREE)
+            .map(|j| model.jnt_dofadr()[j] as usize);
+        if free_dof.is_none() && dr.enabled && dr.push_velocity[1] > 0.0 {
+            return Err(TaskError::Config {
+                task,
+                reason: "task.domain_randomization.push_velocity: the model has no free body to push; set it to [0, 0]"
+                    .into(),
+            });
+        }
         let nu = model.ffi().nu as usize;
         let kind = actuator_kind(model).map_err(|reason| TaskError::Model { task, reason })?;
         let trn = model.actuator_trnid();
@@ -379,6 +392,7 @@ impl Robot {
             actuation,
             torque_limit,
             friction_geom,
+            free_dof,
             target_range,
             draw,
             pending,
@@ -486,11 +500,14 @@ impl Robot {
                 *t = t.clamp(range[j][0], range[j][1]);
             }
         }
-        if self.draw.push != [0.0; 2] && self.sim.limit.elapsed == self.draw.push_step {
-            // The free joint's first two velocities are the root's world-frame x and y.
+        if let Some(dof) = self.free_dof
+            && self.draw.push != [0.0; 2]
+            && self.sim.limit.elapsed == self.draw.push_step
+        {
+            // A free joint's first two velocities are its body's world-frame x and y.
             let qvel = self.sim.data.qvel_mut();
-            qvel[0] += self.draw.push[0];
-            qvel[1] += self.draw.push[1];
+            qvel[dof] += self.draw.push[0];
+            qvel[dof + 1] += self.draw.push[1];
         }
         if self.kind == ActuatorKind::Position {
             self.sim.data.ctrl_mut().copy_from_slice(&self.target);

@@ -24,6 +24,7 @@
 //!   friction [0.7, 1.3] (the cube has contact priority, so its friction is the contact's), and
 //!   joint-angle and velocity noise 0.002 (IsaacGym: N(0, 0.002) on the whole observation).
 
+use crate::deploy::{self, DeployConfig, Deployment};
 use crate::mujoco_env::{Physics, object_id, shared_model};
 use crate::robot::{ActuationConfig, DomainRandomization, Robot, onto_defaults};
 use crate::rotation::{Quat, V3, mat_vec, norm2, quat_conj, quat_mul, quat_to_mat, sub};
@@ -300,6 +301,60 @@ pub fn hand_dr_defaults() -> DomainRandomization {
 fn hand_dr<'de, D: Deserializer<'de>>(d: D) -> Result<DomainRandomization, D::Error> {
     use serde::de::Error;
     onto_defaults(toml::Value::deserialize(d)?, hand_dr_defaults()).map_err(D::Error::custom)
+}
+
+/// The hand's held-out dynamics. IsaacGym trains it with randomisation off, so "beyond
+/// training" is beyond the ranges of [`hand_dr_defaults`]: a slipperier cube than its
+/// [0.7, 1.3], hand and cube heavier than its [0.5, 1.5], sensor noise twice its levels, a
+/// nudge of the cube, and the latency of a real hand's bus. Its position servos have no
+/// torque–speed curve in our robot layer, so `motor_max_speed` stays 0. One whole episode
+/// (600 steps, 10 s) is one trajectory.
+pub fn deploy_defaults() -> DeployConfig {
+    DeployConfig {
+        duration_s: 10.0,
+        latency_steps: [1, 2],
+        motor_max_speed: 0.0,
+        sensor_noise_scale: 2.0,
+        friction: [0.4, 0.6],
+        mass_scale: [1.5, 1.8],
+        push_velocity: [0.05, 0.1],
+        push_at_s: [2.0, 4.0],
+    }
+}
+
+/// The hand's deployment: the episode length as `episode_steps`, latency in `actuation`, and
+/// IsaacGym's randomisation table widened by [`deploy_defaults`]' kind of `[deploy]`.
+pub const DEPLOYMENT: Deployment = Deployment { defaults: deploy_defaults, nominal: nominal_run, held_out };
+
+fn nominal_run(trained: &TaskParams, cfg: &DeployConfig) -> Result<TaskParams, TaskError> {
+    let hand: ShadowHandConfig = trained.parse(NAME)?;
+    let steps = (cfg.duration_s / hand.actuation.ctrl_dt).round() as usize;
+    if steps == 0 {
+        return Err(TaskError::Config {
+            task: NAME,
+            reason: format!("deploy.duration_s = {} is shorter than one policy step", cfg.duration_s),
+        });
+    }
+    let mut task = trained.clone();
+    task.options.insert("episode_steps".into(), toml::Value::Integer(steps as i64));
+    Ok(task)
+}
+
+fn held_out(trained: &TaskParams, cfg: &DeployConfig, latency: usize) -> Result<TaskParams, TaskError> {
+    if cfg.motor_max_speed != 0.0 {
+        return Err(TaskError::Config {
+            task: NAME,
+            reason: format!(
+                "deploy.motor_max_speed = {}: the hand's position servos have no torque–speed curve; set it to 0 \
+             (a run trained before the hand had its own deployment keeps the Go1's [deploy]: `deploy --task-defaults`)",
+                cfg.motor_max_speed
+            ),
+        });
+    }
+    let mut task = nominal_run(trained, cfg)?;
+    deploy::set_actuation(&mut task, latency, None);
+    deploy::set_randomization(&mut task, &cfg.randomization(hand_dr_defaults()));
+    Ok(task)
 }
 
 /// IsaacGym's `randomize_rotation`: `quat(x, π·u0) · quat(y, π·u1)`, u ~ U(−1, 1) (not uniform

@@ -109,3 +109,75 @@ fn a_robot_sweep_cell_is_deployed_and_reported() {
     let report = workbench::report::build(&cells, vec![], &[], workbench::smoothness::Convention::Paper);
     assert!(report.markdown().contains("velocity: deployment on held-out dynamics"));
 }
+
+fn hand() -> TaskParams {
+    TaskParams::named("shadow_hand")
+}
+
+fn hand_policy() -> Policy {
+    let cfg = PpoConfig { n_envs: 1, n_steps: 4, value_hidden: vec![32], ..PpoConfig::robotics() };
+    Trainer::new(&hand(), cfg, Method::vanilla(), 5).unwrap().policy
+}
+
+/// The hand's own deployment, 1 s long with the push inside it.
+fn hand_short(cfg: DeployConfig) -> DeployConfig {
+    DeployConfig { duration_s: 1.0, push_at_s: [0.2, 0.5], ..cfg }
+}
+
+#[test]
+fn the_hand_deploys_with_perturbations_that_fit_it() {
+    // A hand run's config takes the hand's [deploy], not the Go1's.
+    let cfg = workbench::config::TrainConfig::resolve(None, &["task=\"shadow_hand\"".into()]).unwrap();
+    let on = tasks::shadow_hand::deploy_defaults();
+    assert_eq!(cfg.deploy, on);
+    assert_eq!(on.motor_max_speed, 0.0, "position servos: no motor curve");
+    let velocity_cfg = workbench::config::TrainConfig::resolve(None, &["task=\"velocity\"".into()]).unwrap();
+    assert_eq!(velocity_cfg.deploy, DeployConfig::default(), "the Go1's set is unchanged");
+
+    let p = hand_policy();
+    let run = |cfg: DeployConfig| trace(&deploy::run(&p, &hand(), &hand_short(cfg), 0, 2, false).unwrap().1);
+    let none = run(DeployConfig { motor_max_speed: 0.0, ..DeployConfig::none() });
+    assert_eq!(none[0].0.len(), 60, "1 s at 60 Hz");
+    let quiet = DeployConfig::none();
+    let alone: [(&str, DeployConfig); 5] = [
+        ("latency", DeployConfig { latency_steps: on.latency_steps, ..quiet.clone() }),
+        ("sensor noise", DeployConfig { sensor_noise_scale: on.sensor_noise_scale, ..quiet.clone() }),
+        ("cube friction", DeployConfig { friction: on.friction, ..quiet.clone() }),
+        ("mass", DeployConfig { mass_scale: on.mass_scale, ..quiet.clone() }),
+        ("push", DeployConfig { push_velocity: on.push_velocity, ..quiet.clone() }),
+    ];
+    for (name, cfg) in alone {
+        assert_ne!(run(cfg), none, "{name} alone left the hand's rollout unchanged");
+    }
+    let both = deploy::evaluate(&p, &hand(), &hand_short(on), 1, 2).unwrap();
+    assert_eq!(both.nominal.lengths.len(), 2);
+    assert_ne!(both.held_out.returns, both.nominal.returns);
+
+    // The Go1's set on the hand (a run from before the hand had its own) names the field and
+    // the way out.
+    let err = deploy::run(&p, &hand(), &DeployConfig::default(), 0, 1, false).unwrap_err().to_string();
+    assert!(err.contains("deploy.motor_max_speed") && err.contains("--task-defaults"), "{err}");
+}
+
+#[test]
+fn a_push_kicks_the_hands_cube_not_its_wrist() {
+    use tasks::Task;
+    // Only the push on, strong, at the first step.
+    let kick = DeployConfig { push_velocity: [1.0, 1.0], push_at_s: [0.0, 0.0], ..DeployConfig::none() };
+    let quiet = DeployConfig { push_velocity: [0.0, 0.0], ..kick.clone() };
+    let cube_after_one_step = |cfg: &DeployConfig| {
+        let task = deploy::held_out_task(&hand(), cfg, 0).unwrap();
+        let mut hand = tasks::shadow_hand::ShadowHand::from_params(&task).unwrap();
+        let mut obs = vec![0.0; hand.spec().obs_dim()];
+        hand.reset(Some(7), &mut obs);
+        let zero = vec![0.0; hand.spec().action.dim()];
+        let before = hand.cube_position();
+        hand.step(&zero, &mut obs);
+        let after = hand.cube_position();
+        (after[0] - before[0]).hypot(after[1] - before[1])
+    };
+    let (kicked, still) = (cube_after_one_step(&kick), cube_after_one_step(&quiet));
+    // 1 m/s for one 1/60 s step moves the cube ~17 mm; a kick of the wrist's hinges would
+    // move it by a few.
+    assert!(kicked - still > 0.008, "cube moved {kicked} m with the push, {still} m without");
+}

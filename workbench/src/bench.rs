@@ -579,7 +579,7 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
         }
     }
     // Robot cells are deployed on the held-out dynamics too, for the report's deployment table.
-    if tasks::registry::info(&cfg.task.name)?.family != "gymnasium" {
+    if tasks::registry::info(&cfg.task.name)?.deploy.is_some() {
         let loaded = crate::run::load(&partial)?;
         let summary = crate::deploy::evaluate(&loaded.policy, &cfg.task, &cfg.deploy, cfg.seed, cfg.eval_episodes)?;
         crate::run::write_atomic(

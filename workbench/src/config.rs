@@ -76,6 +76,7 @@ impl TrainConfig {
             apply_override(&mut table, "task.domain_randomization=false")?;
         }
         fill_params_from_paper(&mut table)?;
+        fill_deploy_for_task(&mut table)?;
         if let Some(family) = task_family(&table) {
             fill_ppo_for_family(&mut table, &family)?;
         }
@@ -157,7 +158,7 @@ pub fn override_deploy(deploy: &crate::deploy::DeployConfig, items: &[String]) -
         .expect("inserted")
         .try_into()
         .map_err(|e: toml::de::Error| anyhow::anyhow!("--set: {}", e.message()))?;
-    deploy.validate()?;
+    deploy.validate().map_err(anyhow::Error::msg)?;
     Ok(deploy)
 }
 
@@ -251,6 +252,23 @@ fn fill_params_from_paper(table: &mut toml::Table) -> Result<()> {
         merge(&mut merged, user);
     }
     table.insert("params".into(), toml::Value::Table(merged));
+    Ok(())
+}
+
+/// The task's own `[deploy]` defaults (the hand's differ from the Go1's) under whatever
+/// `deploy` keys the user set; tasks without a deployment keep the serde defaults.
+fn fill_deploy_for_task(table: &mut toml::Table) -> Result<()> {
+    let Some(deployment) = tasks::registry::info(&task_name(table)).ok().and_then(|info| info.deploy.as_ref()) else {
+        return Ok(());
+    };
+    let toml::Value::Table(mut merged) = toml::Value::try_from((deployment.defaults)())? else {
+        unreachable!("DeployConfig serialises as a table")
+    };
+    if let Some(user) = table.remove("deploy") {
+        let toml::Value::Table(user) = user else { bail!("deploy must be a table, e.g. [deploy]") };
+        merge(&mut merged, user);
+    }
+    table.insert("deploy".into(), toml::Value::Table(merged));
     Ok(())
 }
 

@@ -130,7 +130,9 @@ enum Command {
     },
     /// Evaluate a trained robot policy on held-out dynamics (`[deploy]`: latency, a motor
     /// torque-speed limit, stronger sensor noise, friction and mass beyond training, a push),
-    /// over 6-second trajectories with Sm over each whole one; the paper's hardware question.
+    /// each robot with its own defaults (the Go1: 6-second trajectories; the hand: one 10-second
+    /// episode, a slippery heavy cube, no motor curve), Sm over each whole trajectory; the
+    /// paper's hardware question.
     Deploy {
         /// Run directory written by `train`.
         dir: PathBuf,
@@ -147,6 +149,10 @@ enum Command {
         /// `--set deploy.push_velocity=[0.0,0.0]`).
         #[arg(long = "set", value_name = "deploy.KEY=VALUE")]
         set: Vec<String>,
+        /// Start from the task's own `[deploy]` defaults instead of the run's `config.toml`
+        /// (for runs written before their robot had its own, e.g. the hand's).
+        #[arg(long)]
+        task_defaults: bool,
         #[command(flatten)]
         inspect: InspectArgs,
     },
@@ -300,8 +306,8 @@ fn real_main() -> Result<()> {
             };
             print_summary(&summary, json, sm_convention);
         }
-        Command::Deploy { dir, episodes, json, sm_convention, set, inspect } => {
-            deploy_cmd(&dir, episodes, json, sm_convention, &set, &inspect)?
+        Command::Deploy { dir, episodes, json, sm_convention, set, task_defaults, inspect } => {
+            deploy_cmd(&dir, episodes, json, sm_convention, &set, task_defaults, &inspect)?
         }
         Command::View { dir, episodes, inspect } => {
             if episodes == 0 {
@@ -349,13 +355,18 @@ fn deploy_cmd(
     json: bool,
     sm_convention: Convention,
     set: &[String],
+    task_defaults: bool,
     inspect: &InspectArgs,
 ) -> Result<()> {
     if episodes == 0 {
         bail!("--episodes must be at least 1");
     }
     let loaded = run::load(dir)?;
-    let cfg = workbench::config::override_deploy(&loaded.config.deploy, set)?;
+    let base = match task_defaults {
+        true => (workbench::deploy::deployment(&loaded.config.task)?.defaults)(),
+        false => loaded.config.deploy.clone(),
+    };
+    let cfg = workbench::config::override_deploy(&base, set)?;
     let (policy, trained, seed) = (&loaded.policy, &loaded.config.task, loaded.config.seed);
     let mut summary = workbench::deploy::evaluate(policy, trained, &cfg, seed, episodes)?;
     if let Some(mut ins) = open_inspector(inspect, "workbench-deploy")? {

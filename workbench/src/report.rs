@@ -309,7 +309,7 @@ impl Report {
                 (digits_for(rows.iter().map(|r| r.ret.mean)), digits_for(rows.iter().map(|r| r.sm.mean)) + 1);
             let _ = write!(
                 md,
-                "\n## {task}: deployment on held-out dynamics\n\n`workbench deploy` (latency, motor speed limit, stronger sensor noise, friction and mass beyond training, a push), against the same seeds and trajectory length on the training dynamics (*sim*): Sm on the paper's scale grows with length, so the 6 s trajectories are not compared with full evaluation episodes. Mean ± sd over the seeds deployed.\n\n| method | seeds | sim return | deploy return | sim Sm | deploy Sm | deploy Sm / sim Sm |\n|---|---|---|---|---|---|---|\n"
+                "\n## {task}: deployment on held-out dynamics\n\n`workbench deploy` (latency, motor speed limit, stronger sensor noise, friction and mass beyond training, a push), against the same seeds and trajectory length on the training dynamics (*sim*): Sm on the paper's scale grows with length, so a deployment (6 s on the Go1, one 10 s episode on the hand) is compared only with the same length. Mean ± sd over the seeds deployed.\n\n| method | seeds | sim return | deploy return | sim Sm | deploy Sm | deploy Sm / sim Sm |\n|---|---|---|---|---|---|---|\n"
             );
             for r in rows {
                 let (Some(dret), Some(dsm), Some(nret), Some(nsm)) =
