@@ -7,7 +7,7 @@
 //! K(x)·f(x)/(‖J_f(x)‖_F + ε), so its frozen form keeps f, K and ε apart.
 
 use crate::activation::Activation;
-use crate::mlp::Linear;
+use crate::linear::Linear;
 use candle_core::{DType, Result, Tensor};
 
 /// One affine layer y = x·Wᵀ + b, W row-major (out, in).

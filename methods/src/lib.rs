@@ -13,6 +13,7 @@ pub mod frozen;
 pub mod init;
 pub mod jacobian;
 pub mod l2c2;
+pub mod linear;
 pub mod lipsnet;
 pub mod liu_lipschitz;
 pub mod local_sn;

@@ -334,7 +334,7 @@ fn real_main() -> Result<()> {
                 (None, [one]) => one.clone(),
                 (None, _) => bail!("several sweep directories: say where the report goes with --out DIR"),
             };
-            let rep = report::write_from(&dirs, &out, &exclude, sm_convention)?;
+            let rep = workbench::publish::write_from(&dirs, &out, &exclude, sm_convention)?;
             println!("{}", rep.markdown());
             eprintln!("wrote report.md, results.csv, results.json and plots/ in {}", out.display());
         }
@@ -520,7 +520,7 @@ fn bench_cmd(args: BenchArgs) -> Result<()> {
             Some(id) => eprintln!("submitted job array {id}: {} cells ({})", sub.cells, sub.script.display()),
         }
         if wait || sub.job_id.is_none() {
-            let rep = report::write(&out, &exclude, sm_convention)?;
+            let rep = workbench::publish::write(&out, &exclude, sm_convention)?;
             println!("{}", rep.markdown());
             let unfinished = sweep.cells().iter().filter(|c| !bench::is_complete(&c.dir(&out))).count();
             if unfinished > 0 {
@@ -547,7 +547,7 @@ fn bench_cmd(args: BenchArgs) -> Result<()> {
     for (cell, e) in &outcome.failed {
         eprintln!("  failed: {}: {e}", cell.label());
     }
-    let rep = report::write(&out, &exclude, sm_convention)?;
+    let rep = workbench::publish::write(&out, &exclude, sm_convention)?;
     println!("{}", rep.markdown());
     if let Some(ins) = &inspector {
         inspect_sweep(ins, &out)?;

@@ -5,7 +5,6 @@
 //! [`crate::bench::Cell::variant`]); a method without a grid contributes its one row.
 
 use crate::bench::split_variant;
-use crate::report::Row;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -59,21 +58,30 @@ pub fn return_lost_per_10pct(points: &[FrontPoint]) -> Option<f64> {
     (points.len() > 1 && gained > 0.0).then(|| (top.return_mean - smooth.return_mean) / (gained * 10.0))
 }
 
-/// Every task's per-method fronts and its all-method front, for tasks where some method has
-/// more than one grid point (a sweep without a grid has no trade-off curve to draw).
-pub fn fronts(rows: &[Row]) -> Vec<Front> {
-    let mut by_task: BTreeMap<&str, Vec<FrontPoint>> = BTreeMap::new();
-    for r in rows {
-        let (method, settings) = split_variant(&r.method);
-        by_task.entry(&r.task).or_default().push(FrontPoint {
-            variant: r.method.clone(),
+impl FrontPoint {
+    /// The point of a report row: its method (with any grid point) and the means and sds of
+    /// its return and Sm over seeds.
+    pub fn of_row(variant: &str, (return_mean, return_sd): (f64, f64), (sm_mean, sm_sd): (f64, f64)) -> Self {
+        let (method, settings) = split_variant(variant);
+        Self {
+            variant: variant.to_string(),
             method: method.to_string(),
             settings: settings.into_iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
-            return_mean: r.ret.mean,
-            return_sd: r.ret.sd,
-            sm_mean: r.sm.mean,
-            sm_sd: r.sm.sd,
-        });
+            return_mean,
+            return_sd,
+            sm_mean,
+            sm_sd,
+        }
+    }
+}
+
+/// Every task's per-method fronts and its all-method front, from `(task, point)` per report
+/// row, for tasks where some method has more than one grid point (a sweep without a grid has
+/// no trade-off curve to draw).
+pub fn fronts<'a>(rows: impl IntoIterator<Item = (&'a str, FrontPoint)>) -> Vec<Front> {
+    let mut by_task: BTreeMap<&str, Vec<FrontPoint>> = BTreeMap::new();
+    for (task, point) in rows {
+        by_task.entry(task).or_default().push(point);
     }
     let mut out = Vec::new();
     for (task, points) in by_task {
@@ -159,8 +167,8 @@ mod tests {
         .iter()
         .map(|(m, r, s)| crate::report::fake_cell("pendulum", m, 0, *r, *s, Default::default()))
         .collect();
-        let rows = crate::report::build(&cells, vec![], &[], crate::smoothness::Convention::Paper).rows;
-        let fronts = fronts(&rows);
+        let paper = crate::smoothness::Convention::Paper;
+        let fronts = crate::report::build(&cells, vec![], &[], paper).fronts;
         let names: Vec<&str> = fronts.iter().map(|f| f.method.as_str()).collect();
         assert_eq!(names, ["vanilla", "caps", "l2c2", "all"], "in the report's method order");
         let caps: Vec<&str> = fronts[1].points.iter().map(|p| p.variant.as_str()).collect();
@@ -177,7 +185,7 @@ mod tests {
             ]
         );
         // Without a grid there is no front to draw.
-        let plain: Vec<Row> = rows.into_iter().filter(|r| !r.method.contains('@')).collect();
-        assert!(super::fronts(&plain).is_empty());
+        let plain: Vec<_> = cells.into_iter().filter(|c| !c.method.contains('@')).collect();
+        assert!(crate::report::build(&plain, vec![], &[], paper).fronts.is_empty());
     }
 }

@@ -3,7 +3,7 @@
 //! vf=[64,64])`.
 
 use crate::obs_norm::ObsNorm;
-use crate::ppo::PpoConfig;
+use crate::ppo_config::PpoConfig;
 use candle_core::{DType, Device, Result, Tensor, Var};
 use methods::{ActorMean, Architecture, MethodParams, Mlp, ParamStore, Rng};
 use std::path::Path;

@@ -5,6 +5,7 @@
 //! written to a temporary name and renamed, so a file that exists is complete.
 
 use crate::config::TrainConfig;
+use crate::digest::sha256_hex;
 use crate::eval::{self, EvalSummary};
 use crate::policy::Policy;
 use crate::ppo::{IterationMetrics, Trainer};
@@ -322,12 +323,6 @@ fn save_model(policy: &Policy, path: &Path) -> Result<()> {
     let hash = sha256_hex(&std::fs::read(&tmp)?);
     move_into_place(&tmp, path)?;
     write_atomic(&path.with_file_name(MODEL_SHA256), format!("{hash}  {MODEL}\n").as_bytes())
-}
-
-/// The lower-case hex sha256 of `bytes`.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    use sha2::Digest;
-    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Refuse `dir`'s weights if they do not match the hash written with them (runs from before
