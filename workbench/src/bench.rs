@@ -63,9 +63,11 @@ pub const ROBOTICS_QUICK_STEPS: usize = 250_000;
 
 /// `robotics`' tasks and budgets: each the budget at which Vanilla meets the task's acceptance
 /// in `results/<task>/` (velocity 5 M; handstand from the hind legs 2.4 M; imitation and the
-/// hand's `rotate_z` at their committed runs' steps).
+/// hand's `rotate_z` at their committed runs' steps). Velocity runs last: which of its seeds
+/// walk under the rsl_rl schedule is still being settled (results/robotics/NOTES.md), and its
+/// cells do not depend on the other tasks'.
 pub const ROBOTICS_BUDGETS: [(&str, usize); 4] =
-    [("velocity", 5_000_000), ("handstand", 2_400_000), ("imitation", 1_413_120), ("shadow_hand", 4_669_440)];
+    [("handstand", 2_400_000), ("imitation", 1_413_120), ("shadow_hand", 4_669_440), ("velocity", 5_000_000)];
 
 /// The command ranges of `results/velocity/train.toml`, where Vanilla walks at 5 M steps; the
 /// task's defaults (legged_gym's ±1 m/s in x and y, ±1 rad/s) are not learnt in that budget (the
@@ -866,7 +868,7 @@ mod tests {
         let r = preset("robotics").unwrap();
         r.validate(&|_| "robotics".into()).unwrap();
         assert_eq!(r.methods, PAPER_METHODS.map(String::from).to_vec());
-        assert_eq!(r.tasks, ["velocity", "handstand", "imitation", "shadow_hand"].map(String::from).to_vec());
+        assert_eq!(r.tasks, ["handstand", "imitation", "shadow_hand", "velocity"].map(String::from).to_vec());
         assert_eq!(r.cells().len(), 8 * 4 * 2);
         assert_eq!((r.budget("velocity"), r.budget("handstand")), (5_000_000, 2_400_000));
         let config = |task: &str| {
