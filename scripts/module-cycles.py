@@ -15,7 +15,7 @@ import re
 import sys
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-CRATES = ["methods", "tasks", "viz", "workbench"]
+CRATES = ["methods", "rl", "tasks", "viz", "workbench"]
 
 
 def strip(text):
@@ -61,8 +61,9 @@ def graph(src):
     # Items the crate root re-exports: `pub use module::Item;` or `pub use module::{A, B};`.
     reexports = {}
     for m, group in re.findall(r"pub use ([a-z_0-9]+)::(\{[^}]*\}|[A-Za-z_0-9]+);", strip(open(files[root]).read())):
-        for name in names_in_braces(group.strip("{}")):
-            reexports[name] = m
+        if m in mods:  # re-exports of another crate's modules are no edge here
+            for name in names_in_braces(group.strip("{}")):
+                reexports[name] = m
     g = {}
     for m in sorted(mods):
         text = strip(open(files[m]).read())

@@ -5,25 +5,22 @@ pub mod bench;
 pub mod config;
 pub mod csvio;
 pub mod deploy;
-pub mod digest;
 pub mod display;
 pub mod eval;
 pub mod export;
 #[cfg(feature = "rerun")]
 pub mod inspect;
-pub mod obs_norm;
 pub mod paper;
 pub mod pareto;
 pub mod perf;
 pub mod plots;
-pub mod policy;
-pub mod ppo;
-pub mod ppo_config;
 pub mod publish;
 pub mod report;
 pub mod run;
-pub mod seeds;
 pub mod smoothness;
+
+// The learner, at the paths the rest of the workbench (and its notebooks) name it by.
+pub use rl::{digest, obs_norm, policy, ppo, ppo_config, seeds};
 
 pub use config::TrainConfig;
 pub use eval::EvalSummary;
