@@ -15,7 +15,7 @@ import re
 import sys
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-CRATES = ["methods", "rl", "tasks", "viz", "workbench"]
+CRATES = ["methods", "rl", "tasks", "viz", "experiments"]
 
 
 def strip(text):

@@ -1,7 +1,7 @@
 //! PPO for the workbench, in rsl_rl's split: the hyperparameters ([`ppo_config`]), the policy
 //! and its normalisers ([`policy`], [`obs_norm`]), and the runner with its rollout, losses,
 //! minibatches and checkpoints ([`ppo`]). It knows tasks and methods, and nothing of run
-//! directories, sweeps or reports, which build on it in `workbench`.
+//! directories, sweeps or reports, which build on it in `experiments`.
 
 pub mod digest;
 pub mod obs_norm;

@@ -1,32 +1,6 @@
-//! The workbench library: PPO with smoothing methods on MuJoCo tasks, evaluation of return and
-//! smoothness (Sm), run directories, and the pieces of the `workbench` CLI.
+//! The workbench library as tests and notebooks see it: `experiments` (run directories,
+//! evaluation and Sm, sweeps, reports, deploy, export, perf) with the learner (`rl`) at
+//! `workbench::ppo`, `workbench::policy`, ... and `methods` and `tasks`, all through one
+//! `:dep workbench`. The `workbench` binary (main.rs) is the CLI over it.
 
-pub mod bench;
-pub mod config;
-pub mod csvio;
-pub mod deploy;
-pub mod display;
-pub mod eval;
-pub mod export;
-#[cfg(feature = "rerun")]
-pub mod inspect;
-pub mod paper;
-pub mod pareto;
-pub mod perf;
-pub mod plots;
-pub mod publish;
-pub mod report;
-pub mod run;
-pub mod smoothness;
-
-// The learner, at the paths the rest of the workbench (and its notebooks) name it by.
-pub use rl::{digest, obs_norm, policy, ppo, ppo_config, seeds};
-
-pub use config::TrainConfig;
-pub use eval::EvalSummary;
-pub use policy::Policy;
-pub use ppo::{PpoConfig, Trainer};
-
-// The crates a notebook needs, reachable through its one `:dep workbench`.
-pub use methods;
-pub use tasks;
+pub use experiments::*;
