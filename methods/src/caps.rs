@@ -172,23 +172,20 @@ pub fn caps_terms(
     caps_terms_with_noise(mean, obs, next_obs, not_done, mean_obs, cfg, &noise)
 }
 
-/// CAPS as a regulariser of PPO: λ_T·L_T and λ_S·L_S.
-pub struct Caps;
-
-impl crate::regularizer::LossTerms for Caps {
+/// CAPS as a regulariser of PPO, with these settings: λ_T·L_T and λ_S·L_S.
+impl crate::regularizer::LossTerms for CapsConfig {
     fn name(&self) -> &'static str {
         "caps"
     }
 
-    fn check(&self, p: &crate::MethodParams) -> std::result::Result<Vec<String>, String> {
-        p.caps.validate().map_err(|e| format!("params.caps: {e}"))?;
-        Ok(p.caps.is_noop().map(|w| format!("params.caps: {w}")).into_iter().collect())
+    fn check(&self) -> std::result::Result<Vec<String>, String> {
+        self.validate()?;
+        Ok(self.is_noop().into_iter().collect())
     }
 
     fn loss_terms(&self, b: &crate::regularizer::Minibatch, rng: &mut Rng) -> Result<Vec<(&'static str, Tensor)>> {
-        let cfg = &b.params.caps;
-        let t = caps_terms(b.mean, b.obs, b.next_obs, b.not_done, b.mean_obs, cfg, rng)?;
-        Ok(vec![("caps_temporal", (t.temporal * cfg.lambda_t)?), ("caps_spatial", (t.spatial * cfg.lambda_s)?)])
+        let t = caps_terms(b.mean, b.obs, b.next_obs, b.not_done, b.mean_obs, self, rng)?;
+        Ok(vec![("caps_temporal", (t.temporal * self.lambda_t)?), ("caps_spatial", (t.spatial * self.lambda_s)?)])
     }
 }
 

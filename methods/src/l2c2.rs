@@ -210,32 +210,20 @@ pub fn l2c2_terms(
     l2c2_terms_with_u(mean, value, obs, next_obs, not_done, mean_obs, value_obs, log_std, cfg, &u)
 }
 
-/// L2C2 as a regulariser of PPO: its actor and critic terms (each already weighted).
-pub struct L2c2;
-
-impl crate::regularizer::LossTerms for L2c2 {
+/// L2C2 as a regulariser of PPO, with these settings: its actor and critic terms (each already
+/// weighted).
+impl crate::regularizer::LossTerms for L2C2Config {
     fn name(&self) -> &'static str {
         "l2c2"
     }
 
-    fn check(&self, p: &crate::MethodParams) -> std::result::Result<Vec<String>, String> {
-        p.l2c2.validate().map_err(|e| format!("params.l2c2: {e}"))?;
-        Ok(p.l2c2.is_noop().map(|w| format!("params.l2c2: {w}")).into_iter().collect())
+    fn check(&self) -> std::result::Result<Vec<String>, String> {
+        self.validate()?;
+        Ok(self.is_noop().into_iter().collect())
     }
 
     fn loss_terms(&self, b: &crate::regularizer::Minibatch, rng: &mut Rng) -> Result<Vec<(&'static str, Tensor)>> {
-        let t = l2c2_terms(
-            b.mean,
-            b.value,
-            b.obs,
-            b.next_obs,
-            b.not_done,
-            b.mean_obs,
-            b.values,
-            b.log_std,
-            &b.params.l2c2,
-            rng,
-        )?;
+        let t = l2c2_terms(b.mean, b.value, b.obs, b.next_obs, b.not_done, b.mean_obs, b.values, b.log_std, self, rng)?;
         Ok(vec![("l2c2_actor", t.actor), ("l2c2_critic", t.critic)])
     }
 }

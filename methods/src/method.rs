@@ -11,7 +11,9 @@ use crate::l2c2::L2C2Config;
 use crate::lipsnet::LipsNetConfig;
 use crate::liu_lipschitz::LiuLipschitzConfig;
 use crate::local_sn::LocalSnConfig;
+use crate::regularizer::LossTerms;
 use serde::{Deserialize, Serialize};
+use std::sync::RwLock;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -22,14 +24,31 @@ pub enum Architecture {
     Lipsnet,
 }
 
-/// A regulariser of PPO's loss, or none: a handle on [`crate::regularizer`]'s registry, equal
-/// by name.
+/// A regulariser of PPO's loss, or none: a handle on the registry below, equal by name.
 #[derive(Clone, Copy)]
-pub struct Regularizer(Option<&'static dyn crate::regularizer::LossTerms>);
+pub struct Regularizer {
+    name: &'static str,
+    source: Source,
+}
+
+#[derive(Clone, Copy)]
+enum Source {
+    None,
+    /// A shipped one: its settings, which are its hyperparameters' table in `MethodParams`.
+    BuiltIn(fn(&MethodParams) -> &dyn LossTerms),
+    /// One registered at run time, with its settings in its own value.
+    Registered(&'static dyn LossTerms),
+}
+
+/// The regularisers that ship, in the order `workbench methods` lists them: a new one is its
+/// file, its table in [`MethodParams`], and a line here.
+pub const BUILT_IN: &[Regularizer] = &[Regularizer::CAPS, Regularizer::L2C2];
+
+static REGISTERED: RwLock<Vec<&'static dyn LossTerms>> = RwLock::new(Vec::new());
 
 impl PartialEq for Regularizer {
     fn eq(&self, other: &Self) -> bool {
-        self.name() == other.name()
+        self.name == other.name
     }
 }
 
@@ -37,7 +56,7 @@ impl Eq for Regularizer {}
 
 impl std::fmt::Debug for Regularizer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+        f.write_str(self.name)
     }
 }
 
@@ -89,34 +108,61 @@ impl Architecture {
 }
 
 impl Regularizer {
-    pub const NONE: Self = Self(None);
-    pub const CAPS: Self = Self(Some(&crate::caps::Caps));
-    pub const L2C2: Self = Self(Some(&crate::l2c2::L2c2));
+    pub const NONE: Self = Self { name: "none", source: Source::None };
+    pub const CAPS: Self = Self { name: "caps", source: Source::BuiltIn(|p| &p.caps) };
+    pub const L2C2: Self = Self { name: "l2c2", source: Source::BuiltIn(|p| &p.l2c2) };
 
     /// None, then the regularisers that ship.
     pub fn built_in() -> Vec<Self> {
-        std::iter::once(Self::NONE).chain(crate::regularizer::BUILT_IN.iter().map(|t| Self(Some(*t)))).collect()
+        std::iter::once(Self::NONE).chain(BUILT_IN.iter().copied()).collect()
     }
 
     /// [`Regularizer::built_in`] and those registered at run time.
     pub fn all() -> Vec<Self> {
+        let registered = REGISTERED.read().unwrap_or_else(|e| e.into_inner());
         let mut all = Self::built_in();
-        all.extend(crate::regularizer::registered().into_iter().map(|t| Self(Some(t))));
+        all.extend(registered.iter().map(|&t| Self { name: t.name(), source: Source::Registered(t) }));
         all
     }
 
     /// The regulariser of this name (`none` included).
     pub fn named(name: &str) -> Option<Self> {
-        if name == "none" { Some(Self::NONE) } else { crate::regularizer::find(name).map(|t| Self(Some(t))) }
+        Self::all().into_iter().find(|r| r.name == name)
     }
 
-    /// The loss terms this one adds to PPO's (none for `NONE`).
-    pub fn loss_terms(self) -> Option<&'static dyn crate::regularizer::LossTerms> {
-        self.0
+    /// Add a regulariser at run time; from then on it is a method by its name, as a shipped one.
+    /// A name that is taken (`none` and the shipped ones included) is refused.
+    pub fn register(terms: &'static dyn LossTerms) -> Result<(), String> {
+        let name = terms.name();
+        if Self::named(name).is_some() {
+            return Err(format!("a regulariser named '{name}' exists already"));
+        }
+        REGISTERED.write().unwrap_or_else(|e| e.into_inner()).push(terms);
+        Ok(())
+    }
+
+    /// The loss terms this one adds to PPO's with `params` (none for `NONE`).
+    pub fn loss_terms(self, params: &MethodParams) -> Option<&dyn LossTerms> {
+        match self.source {
+            Source::None => None,
+            Source::BuiltIn(settings) => Some(settings(params)),
+            Source::Registered(terms) => Some(terms),
+        }
+    }
+
+    /// Errors in the settings this one uses, and warnings for settings that make it a no-op;
+    /// a shipped one's name its table in `params`.
+    pub fn check(self, params: &MethodParams) -> Result<Vec<String>, String> {
+        let Some(terms) = self.loss_terms(params) else { return Ok(Vec::new()) };
+        let table = |m: String| match self.source {
+            Source::BuiltIn(_) => format!("params.{}: {m}", self.name),
+            _ => m,
+        };
+        Ok(terms.check().map_err(table)?.into_iter().map(table).collect())
     }
 
     pub fn name(self) -> &'static str {
-        self.0.map_or("none", |t| t.name())
+        self.name
     }
 }
 
@@ -253,9 +299,7 @@ impl MethodParams {
     /// configuration that silently does nothing.
     pub fn check(&self, arch: Architecture, reg: Regularizer) -> Result<Vec<String>, String> {
         let mut warnings = Vec::new();
-        if let Some(terms) = reg.loss_terms() {
-            warnings.extend(terms.check(self)?);
-        }
+        warnings.extend(reg.check(self)?);
         let positive = |name: &str, v: f64| {
             if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("{name} must be positive")) }
         };

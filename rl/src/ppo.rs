@@ -757,7 +757,7 @@ impl Trainer {
         if let Some(aux) = self.policy.actor.aux_loss(obs)? {
             terms.push((self.policy.actor.aux_loss_name(), aux));
         }
-        if let Some(regularizer) = self.method.regularizer.loss_terms() {
+        if let Some(regularizer) = self.method.regularizer.loss_terms(&self.method.params) {
             let next_obs = rows.tensor(&rows.ro.next_obs, self.policy.obs_dim)?;
             let not_done = rows.column(rows.not_done)?;
             let policy = &self.policy;
@@ -780,7 +780,6 @@ impl Trainer {
                 mean_obs: mean,
                 values,
                 log_std: &log_std,
-                params: &self.method.params,
             };
             terms.extend(regularizer.loss_terms(&batch, &mut self.rng)?);
         }

@@ -4,7 +4,7 @@
 //! Its own test binary, so that the registration cannot leak into the tests that iterate over
 //! the built-in regularisers.
 
-use methods::regularizer::{LossTerms, Minibatch, register};
+use methods::regularizer::{LossTerms, Minibatch};
 use methods::{Method, MethodParams, Regularizer, Rng, Tensor};
 use workbench::ppo::{PpoConfig, Trainer};
 
@@ -37,8 +37,8 @@ fn a_regulariser_registered_from_a_test_trains_by_name_like_a_built_in_one() {
     let unknown = Method::new("mlp+mean_size", MethodParams::default()).unwrap_err();
     assert!(unknown.contains("regularizer one of none, caps, l2c2") && !unknown.ends_with("mean_size"), "{unknown}");
 
-    register(&MeanSize).unwrap();
-    assert!(register(&MeanSize).unwrap_err().contains("exists already"));
+    Regularizer::register(&MeanSize).unwrap();
+    assert!(Regularizer::register(&MeanSize).unwrap_err().contains("exists already"));
     assert!(Regularizer::all().iter().any(|r| r.name() == "mean_size"));
     assert!(!Regularizer::built_in().iter().any(|r| r.name() == "mean_size"));
     let unknown = Method::new("mlp+nope", MethodParams::default()).unwrap_err();
