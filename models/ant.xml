@@ -1,7 +1,7 @@
 <!--
   Ant: a four-legged torso on a plane.
   Written by this project from the published facts of Gymnasium's Ant-v4 model
-  (see shared/specs/kinematics.md, section 1); no third-party XML was copied.
+  (see docs/kinematics.md §1); no third-party XML was copied.
   Visual-only assets (skybox, textures, materials) and the unused custom
   numeric "init_qpos" are omitted; geom colours are kept.
 -->

@@ -1,6 +1,6 @@
 <!--
   Go1: a Unitree Go1-class quadruped (12 hinges, 12 torque motors) on a plane.
-  Written by this project from published facts (shared/specs/tasks.md section 2.1 and the
+  Written by this project from published facts (docs/tasks.md §2.1 and the
   numbers of Unitree's go1_description URDF, unitree_ros); no third-party MJCF was copied.
   Collision and rendering use primitives only (rerun draws geoms, there are no meshes).
 

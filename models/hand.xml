@@ -1,7 +1,7 @@
 <!--
   Shadow Dexterous Hand (OpenAI / gymnasium-robotics layout) holding a 5 cm cube, written for this
-  workbench from the fact tables in ../shared/specs/kinematics.md §3 and the re-creation spec in
-  tasks.md §3.2. No upstream file is copied; names follow GR's so the task and the fact tables agree.
+  workbench from the fact tables in docs/kinematics.md §3 and the re-creation spec in
+  docs/tasks.md §3.2. No upstream file is copied; names follow GR's so the task and the fact tables agree.
 
   What differs from GR's manipulate_block.xml, and why:
   * mesh-free: the 23 visual meshes are gone; the collision geoms are the only geometry, so they

@@ -1,6 +1,6 @@
 <!--
   LunarLanderContinuous (Gymnasium box2d/lunar_lander.py, v3) as a planar MuJoCo model, written
-  for this workbench from ../shared/specs/tasks.md §1.4 (issue #11). Box2D x is our x, Box2D y
+  for this workbench from docs/tasks.md §1.4 (issue #11). Box2D x is our x, Box2D y
   is our z, y points out of the plane; lengths are Box2D pixels / SCALE 30.
 
   * hull: the LANDER_POLY hexagon extruded 1 m deep (y = ±0.5), density 5 per m³, so its mass

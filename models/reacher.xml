@@ -1,7 +1,7 @@
 <!--
   Reacher: a two-link planar arm reaching for a point target.
   Written by this project from the published facts of Gymnasium's Reacher-v4 model
-  (see shared/specs/kinematics.md, section 2); no third-party XML was copied.
+  (see docs/kinematics.md §2); no third-party XML was copied.
   Visual-only assets (textures, materials) are omitted; geom colours are kept.
 -->
 <mujoco model="reacher">

@@ -1,7 +1,8 @@
 //! LipsNet-L (Song et al., ICML 2023) as the actor mean: a(x) = K(x)·f(x) / (‖J_f(x)‖_F + ε).
 //!
 //! The reference (`xjsong99/LipsNet/lipsnet.py`) gets J_f from `vmap(jacrev(f))` and needs a
-//! double backward, which candle does not support upstream (docs/rust-stack.md §2.1). Here J_f =
+//! double backward. candle does one only with `CANDLE_GRAD_DO_NOT_DETACH=1`, unsupported upstream,
+//! and without it the gradient can be silently missing (docs/rust-stack.md §2.1). Here J_f =
 //! W_L·diag(φ'(z_{L−1}))·W_{L−1}⋯diag(φ'(z₁))·W₁ (docs/methods.md §4.6) is built analytically:
 //! in training its norm comes from one op with a hand-derived backward ([`crate::jacobian`]),
 //! and [`LipsNet::jacobian`] builds J itself from candle ops, differentiable through φ'(z), as the

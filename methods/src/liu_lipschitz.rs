@@ -46,9 +46,9 @@ pub struct LiuLipschitzConfig {
     /// Weight α of the loss α·Π_i softplus(c_i). Seed Gymnasium and official demo: 1e-6
     /// (docs/methods.md §5, §9).
     pub lambda: f64,
-    /// The seed's "initial Lipschitz constant" v: 10 (Gymnasium and most robotics columns), 1
-    /// (Velocity) (docs/methods.md §9). How it sets c_i depends on [`LiuLipschitzConfig::c_init`];
-    /// `weights` ignores it. Values are softplus values: with `per_layer`, c_i = softplus⁻¹(10)
+    /// The seed's "initial Lipschitz constant" v: 10 (Gymnasium, ShadowHand, Motion Imitation,
+    /// Handstand), 1 (Velocity), from the seed paper's hyperparameter table (docs/methods.md §9).
+    /// How it sets c_i depends on [`LiuLipschitzConfig::c_init`]; `weights` ignores it. Values are softplus values: with `per_layer`, c_i = softplus⁻¹(10)
     /// ≈ 9.9999546 (the other reading, c_i = 10, differs by 4.5e-5).
     pub initial_lipschitz: f64,
     /// How the c_i start: `"per_layer"`, `"network"` or `"weights"` (see [`CInit`]), e.g.

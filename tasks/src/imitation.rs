@@ -29,9 +29,10 @@
 //!   paper's imitation returns, ~700, exceed what 600 steps of a reward ≤ 1 can give), without
 //!   Peng's 20 → 600-step curriculum.
 //! * **Action** ([`ActionMode`]), through the shared actuation layer at scale 0.5:
-//!   `q* = q_ref(t + dt) + 0.5·a` by default, a residual on the reference (docs/tasks.md's easier
-//!   variant), or Peng's pose offset `q* = q_default + 0.5·a` (`action = "pose_offset"`; scale
-//!   0.5 as Playground's Go1, since the clip's hips are up to 0.8 rad from the default).
+//!   `q* = q_ref(t + dt) + 0.5·a` by default, a residual on the reference (docs/tasks.md §2.5's
+//!   easier variant `q_ref(t) + s·a`, taken at the step's end), or Peng's pose offset
+//!   `q* = q_default + 0.5·a` (`action = "pose_offset"`; scale 0.5 as Playground's Go1, since the
+//!   clip's hips are up to 0.8 rad from the default).
 //!   Residual is the default by measurement: Vanilla, seed 0, 128 envs, one core, the family's
 //!   PPO preset: with the residual it reached 0.73 per step over full 1000-step episodes after
 //!   1.4 M steps (17 min); with the pose offset it only learnt to stand still, 0.07 per step
@@ -193,7 +194,8 @@ pub enum ActionMode {
     /// The default (home) pose: Peng et al.'s `LaikagoPoseOffsetGenerator`.
     PoseOffset,
     /// The reference pose at the end of the step: a zero action tracks the clip, and the policy
-    /// learns the corrections that keep the robot on it (docs/tasks.md §2.5's easier variant). Sm
+    /// learns the corrections that keep the robot on it (docs/tasks.md §2.5's easier variant, which
+    /// writes `q_ref(t)`; here the reference at t + dt, the pose the step should reach). Sm
     /// then measures the corrections, not the clip's own joint motion.
     Residual,
 }

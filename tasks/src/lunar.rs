@@ -31,8 +31,9 @@
 //! 6. Friction: MuJoCo takes the larger coefficient of a pair, Box2D the geometric mean, so the
 //!    legs carry √(0.1·0.2) (models/lunar.xml).
 //! 7. The random streams differ (terrain, push, dispersion): statistics match, trajectories do
-//!    not. Gymnasium's heuristic lander scores 284.2 ± 17.5 here against 284.5 ± 17.0 on Box2D
-//!    over 50 episodes (docs/tasks.md §1.4.2; `tests/lunar.rs` checks it).
+//!    not. Gymnasium's heuristic lander scores 284.2 ± 17.5 here over 50 episodes
+//!    (results/lunar/NOTES.md), against 284.5 ± 17.0 on Box2D and 278.5 ± 16.9 on the Python
+//!    prototype of docs/tasks.md §1.4.2; `tests/lunar.rs` checks a band around the last two.
 
 use crate::mujoco_env::{Physics, Sim, sensor_adr, shared_model};
 use crate::{BoxSpace, StepResult, Task, TaskError, TaskSpec, TaskState, reseed};

@@ -1,6 +1,7 @@
 //! The `lunar` task against Gymnasium's LunarLanderContinuous: its own heuristic lander, ported,
-//! lands with the return docs/tasks.md §1.4.2 measured for this re-creation; the reward terms sum to
-//! the reward and are Box2D's formulas; the engines push the way Box2D's impulses do.
+//! lands with about the return docs/tasks.md §1.4.2 measured on Box2D and on its Python prototype of
+//! the re-creation; the reward terms sum to the reward and are Box2D's formulas; the engines push
+//! the way Box2D's impulses do.
 
 use tasks::Task;
 use tasks::lunar::{Lunar, REWARD_TERMS, SLEEP_STEPS, shaping, throttle};
@@ -49,9 +50,11 @@ fn the_heuristic_lander_lands_with_the_measured_return() {
     let landed = episodes.iter().filter(|e| e.landed).count();
     let mean_len = episodes.iter().map(|e| e.len).sum::<usize>() as f64 / n;
     println!("heuristic: {mean:.1} ± {sd:.1}, {landed}/50 landed, mean length {mean_len:.0}");
-    // docs/tasks.md §1.4.2, 50 episodes: 278.5 ± 16.9 in this re-creation, 284.5 ± 17.0 on Box2D,
-    // every episode landing (asleep) after about 204 steps. The standard error of a 50-episode
-    // mean is 2.4; the band is about ±6 of them around the two references.
+    // docs/tasks.md §1.4.2, 50 episodes: 278.5 ± 16.9 on its Python prototype (leg ranges [0.4, 0.9],
+    // engines as velocity jumps; this model differs, src/lunar.rs deltas 3 and 4), 284.5 ± 17.0 on
+    // Box2D, every episode landing (asleep) after about 204 steps. This model: 284.2 ± 17.5
+    // (results/lunar/NOTES.md). The standard error of a 50-episode mean is 2.4; the band is about
+    // ±6 of them around the two references.
     assert!((265.0..=300.0).contains(&mean), "mean heuristic return {mean:.1} (reference 278.5 ± 16.9)");
     assert!(sd < 40.0, "sd {sd:.1}");
     assert!(landed >= 48, "{landed}/50 episodes ended asleep on the ground (+100)");

@@ -1,6 +1,7 @@
-//! models/lunar.xml against Box2D's LunarLander numbers (docs/tasks.md §1.4): the hull's and legs'
-//! mass, centroid and inertia, the leg limits and motors, the contact filtering, and that the
-//! leg motors hold the legs at their limits through a landing, like Box2D's stiff-spring motors.
+//! models/lunar.xml against Box2D's LunarLander numbers (docs/tasks.md §1.4.1): the hull's and legs'
+//! mass, centroid and inertia, the leg limits (as the legs' own angles, results/lunar/NOTES.md fix 2)
+//! and motors, the contact filtering, and that the leg motors hold the legs at their limits through
+//! a landing, like Box2D's stiff-spring motors.
 
 use std::sync::Arc;
 
@@ -48,7 +49,8 @@ fn in_plane_inertia(m: &MjModel, body: usize) -> f64 {
 #[test]
 fn legs_limits_motors_and_contact_filtering() {
     let m = model();
-    // Box2D's [0.4, 0.9] and [−0.9, −0.4] count from the joints' reference angles, ∓0.05.
+    // Box2D's [0.4, 0.9] and [−0.9, −0.4] (docs/tasks.md §1.4.1) count from the joints' reference
+    // angles, ∓0.05, found with results/lunar/scripts/legs_rest.py (results/lunar/NOTES.md fix 2).
     for (leg, range) in [("leg_right", [0.35, 0.85]), ("leg_left", [-0.85, -0.35])] {
         let j = id(&m, MjtObjBase::mjOBJ_JOINT, leg);
         assert_eq!(m.jnt_range()[j], range, "{leg} range");
