@@ -103,7 +103,11 @@ pub fn preset(name: &str) -> Result<Sweep> {
         }),
         "gymnasium" => Ok(Sweep {
             methods,
-            tasks: tasks::registry().iter().filter(|t| t.family == "gymnasium").map(|t| t.name.to_string()).collect(),
+            tasks: tasks::registry()
+                .iter()
+                .filter(|t| t.family == methods::Family::Gymnasium.name())
+                .map(|t| t.name.to_string())
+                .collect(),
             seeds: vec![0, 1, 2],
             budgets: BTreeMap::new(),
             eval_episodes: 100,

@@ -75,10 +75,14 @@ impl TrainConfig {
         if table.get("method").and_then(|m| m.as_str()).is_some_and(methods::method::without_dr) {
             apply_override(&mut table, "task.domain_randomization=false")?;
         }
-        fill_params_from_paper(&mut table)?;
-        fill_deploy_for_task(&mut table)?;
-        if let Some(family) = task_family(&table) {
-            fill_ppo_for_family(&mut table, &family)?;
+        // The task's defaults under the user's keys; an unknown task is named by validation.
+        if let Ok(info) = tasks::registry::info(&task_name(&table)) {
+            let family = family_of(info)?;
+            fill_section(&mut table, "params", MethodParams::paper(family), "[params.caps]")?;
+            if let Some(deployment) = &info.deploy {
+                fill_section(&mut table, "deploy", (deployment.defaults)(), "[deploy]")?;
+            }
+            fill_ppo_for_family(&mut table, family)?;
         }
         let cfg: Self = toml::Value::Table(table)
             .try_into()
@@ -90,7 +94,7 @@ impl TrainConfig {
     pub fn validate(&self) -> Result<()> {
         if methods::method::without_dr(&self.method) {
             let dr = self.task.options.get("domain_randomization");
-            if tasks::registry::info(&self.task.name)?.family == "gymnasium" {
+            if family_of(tasks::registry::info(&self.task.name)?)? == Family::Gymnasium {
                 bail!("method {}: task '{}' has no domain randomisation to turn off", self.method, self.task.name);
             }
             if dr != Some(&toml::Value::Boolean(false)) {
@@ -173,9 +177,10 @@ fn task_name(table: &toml::Table) -> String {
     .to_string()
 }
 
-/// The family (`tasks::registry::info(task).family`) of the table's task, if it is registered.
-fn task_family(table: &toml::Table) -> Option<String> {
-    tasks::registry::info(&task_name(table)).ok().map(|info| info.family.to_string())
+/// The family of a registered task: the column of the paper's table, and the PPO, its
+/// defaults come from.
+pub fn family_of(info: &tasks::registry::TaskInfo) -> Result<Family> {
+    Family::named(info.family).map_err(|e| anyhow::anyhow!("task {}: {e}", info.name))
 }
 
 /// The `[ppo]` defaults of a family: SB3's for `gymnasium`, rsl_rl's for the robotics ones,
@@ -194,13 +199,13 @@ fn task_family(table: &toml::Table) -> Option<String> {
 ///   Its `bounds_loss_coef` 1e-4 is rl_games' penalty on the mean past ±1.1. It belongs to the
 ///   paper's PPO; at this batch it does not keep the trained mean inside (72 % of its entries
 ///   sit past ±1.1, against 67 % without it; results/shadow_hand/bounds_loss).
-pub fn ppo_defaults(family: &str) -> PpoConfig {
+pub fn ppo_defaults(family: Family) -> PpoConfig {
     let robotics = |std: f64| PpoConfig { log_std_init: std.ln(), ..PpoConfig::robotics() };
     match family {
-        "gymnasium" => PpoConfig::default(),
-        "motion_imitation" => robotics(0.25),
-        "handstand" => robotics(0.5),
-        "shadow_hand" => PpoConfig {
+        Family::Gymnasium => PpoConfig::default(),
+        Family::MotionImitation => robotics(0.25),
+        Family::Handstand => robotics(0.5),
+        Family::ShadowHand => PpoConfig {
             learning_rate: 5e-4,
             desired_kl: 0.016,
             ent_coef: 0.0,
@@ -212,63 +217,33 @@ pub fn ppo_defaults(family: &str) -> PpoConfig {
             bounds_loss_coef: 1e-4,
             ..PpoConfig::robotics()
         },
-        _ => PpoConfig::robotics(),
+        Family::Velocity => PpoConfig::robotics(),
     }
 }
 
-/// Put the family's `[ppo]` defaults under the user's `[ppo]` keys (the user's win). For
-/// `gymnasium` the table is left alone (serde fills `PpoConfig::default()`). A user who sets
-/// `batch_size` without `num_minibatches` gets minibatches of that size, not the preset's 4.
-pub fn fill_ppo_for_family(table: &mut toml::Table, family: &str) -> Result<()> {
-    if family == "gymnasium" {
-        return Ok(());
+/// Put the family's `[ppo]` defaults under the user's `[ppo]` keys (the user's win). A user who
+/// sets `batch_size` without `num_minibatches` gets minibatches of that size, not the preset's.
+pub fn fill_ppo_for_family(table: &mut toml::Table, family: Family) -> Result<()> {
+    let mut defaults = ppo_defaults(family);
+    if let Some(toml::Value::Table(user)) = table.get("ppo")
+        && user.contains_key("batch_size")
+        && !user.contains_key("num_minibatches")
+    {
+        defaults.num_minibatches = None;
     }
-    let toml::Value::Table(mut merged) = toml::Value::try_from(ppo_defaults(family))? else {
-        unreachable!("PpoConfig serialises as a table")
-    };
-    if let Some(user) = table.remove("ppo") {
-        let toml::Value::Table(user) = user else { bail!("ppo must be a table, e.g. [ppo]") };
-        if user.contains_key("batch_size") && !user.contains_key("num_minibatches") {
-            merged.remove("num_minibatches");
-        }
-        merge(&mut merged, user);
-    }
-    table.insert("ppo".into(), toml::Value::Table(merged));
-    Ok(())
+    fill_section(table, "ppo", defaults, "[ppo]")
 }
 
-/// The paper's hyperparameters for the task's family, under whatever `params` the user set.
-fn fill_params_from_paper(table: &mut toml::Table) -> Result<()> {
-    let task = task_name(table);
-    let Ok(info) = tasks::registry::info(&task) else {
-        return Ok(()); // validation names the unknown task
+/// `table[key]` = `defaults` under whatever keys the user set there (the user's win).
+fn fill_section(table: &mut toml::Table, key: &str, defaults: impl serde::Serialize, example: &str) -> Result<()> {
+    let toml::Value::Table(mut merged) = toml::Value::try_from(defaults)? else {
+        bail!("the defaults of [{key}] are not a table")
     };
-    let family: Family = toml::Value::String(info.family.to_string()).try_into()?;
-    let toml::Value::Table(mut merged) = toml::Value::try_from(MethodParams::paper(family))? else {
-        unreachable!("MethodParams serialises as a table")
-    };
-    if let Some(user) = table.remove("params") {
-        let toml::Value::Table(user) = user else { bail!("params must be a table, e.g. [params.caps]") };
+    if let Some(user) = table.remove(key) {
+        let toml::Value::Table(user) = user else { bail!("{key} must be a table, e.g. {example}") };
         merge(&mut merged, user);
     }
-    table.insert("params".into(), toml::Value::Table(merged));
-    Ok(())
-}
-
-/// The task's own `[deploy]` defaults (the hand's differ from the Go1's) under whatever
-/// `deploy` keys the user set; tasks without a deployment keep the serde defaults.
-fn fill_deploy_for_task(table: &mut toml::Table) -> Result<()> {
-    let Some(deployment) = tasks::registry::info(&task_name(table)).ok().and_then(|info| info.deploy.as_ref()) else {
-        return Ok(());
-    };
-    let toml::Value::Table(mut merged) = toml::Value::try_from((deployment.defaults)())? else {
-        unreachable!("DeployConfig serialises as a table")
-    };
-    if let Some(user) = table.remove("deploy") {
-        let toml::Value::Table(user) = user else { bail!("deploy must be a table, e.g. [deploy]") };
-        merge(&mut merged, user);
-    }
-    table.insert("deploy".into(), toml::Value::Table(merged));
+    table.insert(key.into(), toml::Value::Table(merged));
     Ok(())
 }
 
@@ -387,6 +362,18 @@ mod tests {
     }
 
     #[test]
+    fn every_registered_task_has_a_family_and_family_names_are_their_serde_names() {
+        for info in tasks::registry() {
+            family_of(info).unwrap();
+        }
+        for f in Family::ALL {
+            assert_eq!(toml::Value::try_from(f).unwrap().as_str(), Some(f.name()));
+            assert_eq!(Family::named(f.name()), Ok(f));
+        }
+        assert!(Family::named("gym").unwrap_err().contains("use one of gymnasium, shadow_hand"));
+    }
+
+    #[test]
     fn resolved_config_round_trips_through_toml() {
         let cfg = TrainConfig::default();
         assert_eq!(TrainConfig::from_toml(&cfg.to_toml(), "t").unwrap(), cfg);
@@ -396,6 +383,7 @@ mod tests {
     fn robotics_families_default_ppo_to_rsl_rl_and_user_keys_win() {
         let user = |text: &str| -> toml::Table { text.parse().unwrap() };
         let resolve = |mut t: toml::Table, family: &str| -> Result<TrainConfig> {
+            let family = Family::named(family).map_err(anyhow::Error::msg)?;
             fill_ppo_for_family(&mut t, family)?;
             toml::Value::Table(t).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{e}"))
         };
@@ -403,7 +391,7 @@ mod tests {
         assert_eq!(resolve(user("seed = 1"), "velocity").unwrap().ppo, PpoConfig::robotics());
         // User keys win; the rest stays rsl_rl's.
         let cfg = resolve(user("[ppo]\nn_envs = 4096\nclip_value_loss = false\n"), "handstand").unwrap();
-        let want = PpoConfig { n_envs: 4096, clip_value_loss: false, ..ppo_defaults("handstand") };
+        let want = PpoConfig { n_envs: 4096, clip_value_loss: false, ..ppo_defaults(Family::Handstand) };
         assert_eq!(cfg.ppo, want);
         assert!((cfg.ppo.log_std_init - 0.5f64.ln()).abs() < 1e-12, "handstand starts at std 0.5");
         assert_eq!(cfg.ppo.minibatches(4096 * 24), (4096 * 24 / 4, 4));
@@ -415,7 +403,7 @@ mod tests {
         assert!(err.contains("n_stepz"), "{err}");
         // Gymnasium keeps SB3's defaults untouched.
         assert_eq!(resolve(user("seed = 1"), "gymnasium").unwrap().ppo, PpoConfig::default());
-        assert_eq!(ppo_defaults("gymnasium"), PpoConfig::default());
+        assert_eq!(ppo_defaults(Family::Gymnasium), PpoConfig::default());
         // And through the registry, a Gymnasium task resolves exactly as before.
         assert_eq!(TrainConfig::resolve(None, &[]).unwrap().ppo, PpoConfig::default());
     }

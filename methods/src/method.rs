@@ -226,6 +226,30 @@ pub enum Family {
     Handstand,
 }
 
+impl Family {
+    pub const ALL: [Family; 5] =
+        [Self::Gymnasium, Self::ShadowHand, Self::MotionImitation, Self::Velocity, Self::Handstand];
+
+    /// Its name in the task registry, configs and `--family`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Gymnasium => "gymnasium",
+            Self::ShadowHand => "shadow_hand",
+            Self::MotionImitation => "motion_imitation",
+            Self::Velocity => "velocity",
+            Self::Handstand => "handstand",
+        }
+    }
+
+    /// The family of this name, or an error that lists them.
+    pub fn named(name: &str) -> Result<Self, String> {
+        Self::ALL.into_iter().find(|f| f.name() == name).ok_or_else(|| {
+            let names: Vec<&str> = Self::ALL.iter().map(|f| f.name()).collect();
+            format!("unknown family '{name}'; use one of {}", names.join(", "))
+        })
+    }
+}
+
 /// The actor's plain MLP (vanilla, and the base of CAPS and L2C2).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
