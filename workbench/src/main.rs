@@ -240,9 +240,10 @@ enum Command {
     },
     /// List the architectures, regularisers and presets with their hyperparameters.
     Methods {
-        /// Which column of the paper's hyperparameter table to show.
-        #[arg(long, default_value = "gymnasium", value_parser = ["gymnasium", "shadow_hand", "motion_imitation", "velocity", "handstand"])]
-        family: String,
+        /// Which column of the paper's hyperparameter table to show: gymnasium, shadow_hand, motion_imitation,
+        /// velocity or handstand.
+        #[arg(long, default_value = "gymnasium", value_parser = methods::Family::named)]
+        family: methods::Family,
     },
     /// Train a sweep of methods × tasks × seeds in parallel (crash-safe: rerun to resume), then report.
     Bench(BenchArgs),
@@ -274,6 +275,12 @@ enum Command {
 }
 
 fn main() {
+    // Rust ignores SIGPIPE, so `workbench methods | head` would panic on the closed pipe; with
+    // the default action the process ends quietly, as other command-line tools do.
+    // SAFETY: called first in main, before any thread or output exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     if let Err(e) = real_main() {
         eprintln!("error: {e:#}");
         std::process::exit(1);
@@ -326,7 +333,7 @@ fn real_main() -> Result<()> {
         Command::Perf { task, iterations, n_envs, update_cost, methods: only, set } => {
             perf_cmd(&task, iterations, n_envs, update_cost, &only, &set)?
         }
-        Command::Methods { family } => methods_cmd(&family)?,
+        Command::Methods { family } => methods_cmd(family)?,
         Command::Bench(args) => bench_cmd(args)?,
         Command::Report { dirs, out, exclude, sm_convention } => {
             let out = match (out, dirs.as_slice()) {
@@ -664,9 +671,8 @@ fn inspect_sweep(ins: &Inspector, out: &Path) -> Result<()> {
     match *ins {}
 }
 
-fn methods_cmd(family: &str) -> Result<()> {
+fn methods_cmd(family: methods::Family) -> Result<()> {
     use methods::{Architecture, MethodParams, Regularizer, method::PRESETS};
-    let family: methods::Family = toml::Value::String(family.to_string()).try_into()?;
     let params = MethodParams::paper(family);
     let section = |name: &str| -> Result<String> {
         let table = toml::Value::try_from(&params)?;
