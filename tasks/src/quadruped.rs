@@ -167,33 +167,13 @@ impl Quadruped {
     /// The robot layer's and the simulator's state, with the task's own (its episode
     /// bookkeeping) as serde data.
     pub fn save_state(&self, task: &'static str, episode: &impl Serialize) -> TaskState {
-        let mut s = self.robot.sim.save_state();
-        s.extra = self.robot.save_extra();
-        // The episode state is plain numbers, flags and arrays: it always serialises.
-        s.task = Some(serde_json::to_value(episode).unwrap_or_else(|e| panic!("{task}: episode state: {e}")));
-        s
+        self.robot.save_state(task, episode)
     }
 
-    /// Restore [`Quadruped::save_state`]: the robot layer and the simulator; returns the
-    /// task's episode state.
+    /// Restore [`Quadruped::save_state`]; returns the task's episode state. A Go1 episode state
+    /// saved as a flat list (before it moved to serde) is refused with a message.
     pub fn load_state<E: DeserializeOwned>(&mut self, s: &TaskState, task: &'static str) -> Result<E, TaskError> {
-        let state = |reason: String| TaskError::State { task, reason };
-        let rest = self.robot.load_extra(&s.extra, task)?;
-        let Some(episode) = &s.task else {
-            return Err(state(if rest.is_empty() {
-                "the saved state has no episode state".into()
-            } else {
-                "the saved state keeps its episode as a flat list, the format before the episode \
-                 state moved to serde: resume it with the workbench that wrote it, or train again"
-                    .into()
-            }));
-        };
-        if !rest.is_empty() {
-            return Err(state(format!("{} extra values beyond the robot's", rest.len())));
-        }
-        let episode = E::deserialize(episode).map_err(|e| state(format!("the episode state does not parse: {e}")))?;
-        self.robot.sim.load_state(s, task)?;
-        Ok(episode)
+        self.robot.load_state(s, task, |_| None)
     }
 
     /// A Go1 task's spec: the observation unbounded, the actions clipped at ±100 as legged_gym

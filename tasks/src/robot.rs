@@ -15,7 +15,7 @@
 //! the actuator's kp (`gainprm`, `biasprm`) and the joint damping in the model copy (docs/tasks.md §6).
 
 use crate::mujoco_env::{Sim, own_copy};
-use crate::{TaskError, TaskRng};
+use crate::{TaskError, TaskRng, TaskState};
 use mujoco_rs::prelude::*;
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
@@ -212,7 +212,8 @@ impl DomainRandomization {
 }
 
 /// One env's dynamics draw (the nominal model when DR is off): part of the saved state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DynamicsDraw {
     pub friction: f64,
     /// Offset of the root body's centre of mass from the model's, in its frame.
@@ -242,16 +243,7 @@ impl DynamicsDraw {
         }
     }
 
-    fn flat(&self) -> Vec<f64> {
-        let mut v = vec![self.friction];
-        v.extend(self.com_offset);
-        v.extend([self.push_step as f64, self.push[0], self.push[1]]);
-        v.extend(&self.mass_scale);
-        v.extend(&self.kp_scale);
-        v.extend(&self.kd_scale);
-        v
-    }
-
+    /// Reads the flat layout that states saved before [`RobotState`] keep.
     fn from_flat(v: &[f64], n_bodies: usize, n_joints: usize) -> Option<Self> {
         let s = Self::SCALARS;
         if v.len() != s + n_bodies + 2 * n_joints {
@@ -286,6 +278,25 @@ pub enum ActuatorKind {
     Torque,
     /// `position` servos: the target is the control.
     Position,
+}
+
+/// The robot layer's part of a saved state: the draw, the actions waiting out the latency, the
+/// last target and torques.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotState {
+    draw: DynamicsDraw,
+    pending: Vec<Vec<f32>>,
+    target: Vec<f64>,
+    torques: Vec<f64>,
+}
+
+/// What a robot task saves beyond the simulator.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SavedRobotTask<E> {
+    robot: RobotState,
+    episode: E,
 }
 
 /// A simulated robot: one env's MuJoCo state on its own model copy, the actuated joints and
@@ -544,24 +555,96 @@ impl Robot {
         self.sim.data.qvel()[self.dof_adr[j]]
     }
 
-    /// What the controller and DR add to the saved state: the draw, pending actions, target
-    /// and last torques, flattened.
-    pub fn save_extra(&self) -> Vec<f64> {
-        let mut v = self.draw.flat();
-        v.extend(self.pending.iter().flatten().map(|x| *x as f64));
-        v.extend(&self.target);
-        v.extend(&self.torques);
-        v
+    /// The simulator's state, with the robot layer's and the task's own (its episode
+    /// bookkeeping) as serde data.
+    pub fn save_state(&self, task: &'static str, episode: &impl Serialize) -> TaskState {
+        let mut s = self.sim.save_state();
+        let saved = SavedRobotTask {
+            robot: RobotState {
+                draw: self.draw.clone(),
+                pending: self.pending.clone(),
+                target: self.target.clone(),
+                torques: self.torques.clone(),
+            },
+            episode,
+        };
+        // Plain numbers, flags and arrays: it always serialises.
+        s.task = Some(serde_json::to_value(saved).unwrap_or_else(|e| panic!("{task}: saved state: {e}")));
+        s
     }
 
-    /// Restore [`Robot::save_extra`] (re-writing the draw into the model); returns the values
-    /// after the robot's own.
-    pub fn load_extra<'a>(&mut self, v: &'a [f64], task: &'static str) -> Result<&'a [f64], TaskError> {
+    /// Restore [`Robot::save_state`] (re-writing the draw into the model) and return the task's
+    /// episode state. A state in the flat layout of earlier versions is read too: the robot's
+    /// values first, then the episode as serde data, or flat where `legacy_episode` reads it.
+    pub fn load_state<E: serde::de::DeserializeOwned>(
+        &mut self,
+        s: &TaskState,
+        task: &'static str,
+        legacy_episode: impl FnOnce(&[f64]) -> Option<E>,
+    ) -> Result<E, TaskError> {
+        let state = |reason: String| TaskError::State { task, reason };
+        let episode = if s.extra.is_empty() {
+            let saved = s.task.as_ref().ok_or_else(|| state("the saved state has no robot or episode state".into()))?;
+            let saved = SavedRobotTask::<E>::deserialize(saved)
+                .map_err(|e| state(format!("the robot and episode state do not parse: {e}")))?;
+            self.restore(saved.robot).map_err(state)?;
+            saved.episode
+        } else {
+            let rest = self.load_flat(&s.extra).map_err(state)?;
+            match &s.task {
+                Some(_) if !rest.is_empty() => {
+                    return Err(state(format!("{} extra values beyond the robot's", rest.len())));
+                }
+                Some(episode) => {
+                    E::deserialize(episode).map_err(|e| state(format!("the episode state does not parse: {e}")))?
+                }
+                None if rest.is_empty() => return Err(state("the saved state has no episode state".into())),
+                None => legacy_episode(rest).ok_or_else(|| {
+                    state(format!(
+                        "the saved state keeps its episode as {} flat values, a format this version does not \
+                         read: resume it with the workbench that wrote it, or train again",
+                        rest.len()
+                    ))
+                })?,
+            }
+        };
+        // The draw is written before the simulator state is loaded.
+        self.write_draw();
+        self.sim.load_state(s, task)?;
+        Ok(episode)
+    }
+
+    /// Take a saved robot state whose sizes fit this robot.
+    fn restore(&mut self, r: RobotState) -> Result<(), String> {
+        let (n_bodies, nu) = (self.draw.mass_scale.len(), self.n_joints());
+        let sizes = [
+            ("draw.mass_scale", r.draw.mass_scale.len(), n_bodies),
+            ("draw.kp_scale", r.draw.kp_scale.len(), nu),
+            ("draw.kd_scale", r.draw.kd_scale.len(), nu),
+            ("pending", r.pending.len(), self.pending.len()),
+            ("target", r.target.len(), nu),
+            ("torques", r.torques.len(), nu),
+        ];
+        for (name, got, want) in sizes {
+            if got != want {
+                return Err(format!("the robot state's {name} has {got} values, this robot keeps {want}"));
+            }
+        }
+        if let Some(p) = r.pending.iter().find(|p| p.len() != nu) {
+            return Err(format!("a pending action has {} values, this robot has {nu} actuators", p.len()));
+        }
+        (self.draw, self.pending, self.target, self.torques) = (r.draw, r.pending, r.target, r.torques);
+        Ok(())
+    }
+
+    /// Read the robot's values of a state in the earlier flat layout (the draw, pending actions,
+    /// target, last torques); returns the values after them.
+    fn load_flat<'a>(&mut self, v: &'a [f64]) -> Result<&'a [f64], String> {
         let (n_bodies, nu) = (self.draw.mass_scale.len(), self.n_joints());
         let n_draw = DynamicsDraw::SCALARS + n_bodies + 2 * nu;
         let n = n_draw + (self.pending.len() + 2) * nu;
         if v.len() < n {
-            return Err(TaskError::State { task, reason: format!("{} extra values, the robot keeps {n}", v.len()) });
+            return Err(format!("{} extra values, the robot keeps {n}", v.len()));
         }
         self.draw = DynamicsDraw::from_flat(&v[..n_draw], n_bodies, nu).expect("length checked");
         let mut rest = &v[n_draw..n];
@@ -573,8 +656,6 @@ impl Robot {
         }
         self.target.copy_from_slice(&rest[..nu]);
         self.torques.copy_from_slice(&rest[nu..2 * nu]);
-        // The draw is written before the simulator state is loaded (the caller does that next).
-        self.write_draw();
         Ok(&v[n..])
     }
 

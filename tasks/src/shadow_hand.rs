@@ -391,7 +391,8 @@ pub fn action_term(scale: f64, action: &[f32]) -> f64 {
 }
 
 /// Per-episode task state: part of the saved state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Episode {
     goal: Quat,
     last_action: [f64; ACT_DIM],
@@ -415,13 +416,7 @@ impl Episode {
         }
     }
 
-    fn flat(&self) -> Vec<f64> {
-        let mut v = self.goal.to_vec();
-        v.extend(self.last_action);
-        v.extend([self.successes as f64, self.fell as u8 as f64, self.rot_error_sum, self.steps as f64]);
-        v
-    }
-
+    /// Reads the flat layout of states saved before the episode moved to serde.
     fn from_flat(v: &[f64]) -> Option<Self> {
         if v.len() != Self::LEN {
             return None;
@@ -818,19 +813,12 @@ impl Task for ShadowHand {
     }
 
     fn save_state(&self) -> TaskState {
-        let mut s = self.robot.sim.save_state();
-        s.extra = self.robot.save_extra();
-        s.extra.extend(self.ep.flat());
-        s
+        self.robot.save_state(NAME, &self.ep)
     }
 
     fn load_state(&mut self, s: &TaskState) -> Result<(), TaskError> {
-        let rest = self.robot.load_extra(&s.extra, NAME)?;
-        self.ep = Episode::from_flat(rest).ok_or_else(|| TaskError::State {
-            task: NAME,
-            reason: format!("{} episode values, expected {}", rest.len(), Episode::LEN),
-        })?;
-        self.robot.sim.load_state(s, NAME)?;
+        // States saved before the episode moved to serde keep it flat after the robot's values.
+        self.ep = self.robot.load_state(s, NAME, Episode::from_flat)?;
         // The marker is mocap state, which `mjSTATE_INTEGRATION` holds; placing it again is a no-op.
         self.place_marker();
         Ok(())
