@@ -190,6 +190,10 @@ pub fn family_of(info: &tasks::registry::TaskInfo) -> Result<Family> {
 ///   `exp(−5 Σ Δq²)` pays nothing;
 /// - `handstand`: 0.5, i.e. 0.25 rad; at 0.5 rad of noise per joint and step the robot tumbles
 ///   out of the stance within a second and the clipped reward is zero on nearly every step;
+/// - `velocity`: no entropy bonus. With the reward clipped at zero, a policy that falls earns
+///   ~0 and the bonus alone widens its std; at our 3072-sample rollouts (legged_gym's are 98 k)
+///   it outweighs the noisy tracking gradient. At rsl_rl's 0.01 seed 0 fell in every episode;
+///   without it seeds 0–4 walk 20, 18, 20, 19 and 20 of 20 (results/robotics/NOTES.md);
 /// - `shadow_hand`: IsaacGymEnvs' `ShadowHandPPO.yaml` where it is not a GPU's batch: learning
 ///   rate 5e-4 under an adaptive KL of 0.016, no entropy bonus, rewards scaled by 0.01 (its
 ///   `scale_value`; a goal pays 250). Its 16384 envs × 8 steps in minibatches of 32768 become
@@ -217,7 +221,7 @@ pub fn ppo_defaults(family: Family) -> PpoConfig {
             bounds_loss_coef: 1e-4,
             ..PpoConfig::robotics()
         },
-        Family::Velocity => PpoConfig::robotics(),
+        Family::Velocity => PpoConfig { ent_coef: 0.0, ..PpoConfig::robotics() },
     }
 }
 
@@ -387,8 +391,9 @@ mod tests {
             fill_ppo_for_family(&mut t, family)?;
             toml::Value::Table(t).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{e}"))
         };
-        // No [ppo] at all: the preset.
-        assert_eq!(resolve(user("seed = 1"), "velocity").unwrap().ppo, PpoConfig::robotics());
+        // No [ppo] at all: the preset, which for velocity has no entropy bonus.
+        let velocity = resolve(user("seed = 1"), "velocity").unwrap().ppo;
+        assert_eq!(velocity, PpoConfig { ent_coef: 0.0, ..PpoConfig::robotics() });
         // User keys win; the rest stays rsl_rl's.
         let cfg = resolve(user("[ppo]\nn_envs = 4096\nclip_value_loss = false\n"), "handstand").unwrap();
         let want = PpoConfig { n_envs: 4096, clip_value_loss: false, ..ppo_defaults(Family::Handstand) };
