@@ -8,7 +8,8 @@ dir=${1:?usage: scripts/commit-cells.sh <sweep directory in the repository>}
 new=()
 while IFS= read -r eval; do
   cell=$(dirname "$eval")
-  [ -f "$cell/model.sha256" ] || continue            # not finished (finished cells carry the hash)
+  # Finished cells carry their manifest (model.sha256 in cells from before manifests).
+  [ -f "$cell/manifest.json" ] || [ -f "$cell/model.sha256" ] || continue
   if [ -f "$cell/metrics.csv" ] && [ ! -f "$cell/metrics.csv.gz" ]; then
     gzip -9 -n -c "$cell/metrics.csv" > "$cell/metrics.csv.gz"
   fi

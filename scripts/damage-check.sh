@@ -50,7 +50,9 @@ run_writes=("" "deploy.json" "../case.onnx")
 killed_cmds=("train --resume DIR")
 killed_writes=("model.safetensors eval.json")
 sweep_cmds=("bench --sweep SWEEP --out DIR --jobs 1" "report DIR --out DIR/report-out")
-sweep_writes=("$cell/eval.json $cell/model.sha256 results.csv" "report-out/results.csv")
+# A cell's manifest, less the metrics' entry (its fps column is wall clock), stands for its
+# files: the weights may be left out of a finished cell, as a results folder in git does.
+sweep_writes=("$cell/eval.json $cell/manifest.json~metrics results.csv" "report-out/results.csv")
 
 outcome_of() { # outcome_of DIR CMD WRITES -> prints "rc|digest|stderr"
   local dir=$1 cmd=${2//DIR/$1} writes=$3; cmd=${cmd//SWEEP/$work/sweep.toml}
@@ -60,7 +62,10 @@ outcome_of() { # outcome_of DIR CMD WRITES -> prints "rc|digest|stderr"
   # Paths and wall-clock figures vary between the two; the numbers must not.
   local digest f
   digest=$( { printf '%s' "$out" | sed -E 's/"(fps|wall_s|seconds|steps_per_s)": [0-9.e+-]+/\1/g' | sed "s#$dir#DIR#g"
-              for f in $writes; do [[ -f $dir/$f ]] && sha256sum < "$dir/$f"; done; } | sha256sum | cut -c1-16)
+              for f in $writes; do
+                if [[ $f == *~metrics ]]; then [[ -f $dir/${f%~metrics} ]] && grep -v '"metrics.csv"' "$dir/${f%~metrics}"
+                elif [[ -f $dir/$f ]]; then sha256sum < "$dir/$f"; fi
+              done; } | sha256sum | cut -c1-16)
   printf '%s|%s|%s' "$rc" "$digest" "$err"
 }
 

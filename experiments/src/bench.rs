@@ -416,10 +416,7 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
     remove_stale_partials(&cells, dir);
     let (done, mut todo): (Vec<Cell>, Vec<Cell>) = cells.into_iter().partition(|c| is_complete(&c.dir(dir)));
     for cell in todo.iter().filter(|c| c.dir(dir).exists()) {
-        eprintln!(
-            "{}: damaged (eval.json does not read back, or the weights do not match their sha256); training it again",
-            cell.label()
-        );
+        eprintln!("{}: damaged ({}); running it again", cell.label(), cell_status(&cell.dir(dir)).describe());
     }
     // Every cell of the first seed before any of the next: an unfinished sweep then has whole
     // seeds of the table.
@@ -492,19 +489,41 @@ fn remove_stale_partials(cells: &[Cell], dir: &Path) {
     }
 }
 
-/// A cell directory holds a finished run (it is renamed into place at the end) when its
-/// evaluation reads back and its weights match their hash, or only the hash is there (a results
-/// folder in git keeps the hash and leaves most weights out). A damaged cell is not finished:
-/// `bench` trains it again and `report` lists it as missing.
+/// The files a finished cell's manifest must list.
+const CELL_FILES: &[&str] = &[crate::run::CONFIG, crate::run::EVAL, crate::run::MODEL];
+
+/// What a cell folder holds: verified against its manifest, or, for a cell from before
+/// manifests, unverified when its evaluation reads back and its weights match `model.sha256`
+/// (or only that hash is there: a results folder in git leaves the weights out).
+pub fn cell_status(cell_dir: &Path) -> crate::manifest::Status {
+    use crate::manifest::Status;
+    match crate::manifest::check(cell_dir, CELL_FILES) {
+        Status::Unverified => {
+            let eval = std::fs::read_to_string(cell_dir.join(crate::run::EVAL));
+            if !eval.is_ok_and(|text| serde_json::from_str::<crate::EvalSummary>(&text).is_ok()) {
+                return Status::Damaged(vec![(crate::run::EVAL.into(), "missing, or does not parse".into())]);
+            }
+            // Cells from before manifests carry model.sha256; one with neither lost its manifest.
+            if !cell_dir.join(crate::run::MODEL_SHA256).is_file() {
+                return Status::Damaged(vec![(crate::manifest::MANIFEST.into(), "missing".into())]);
+            }
+            if !cell_dir.join(crate::run::MODEL).is_file() {
+                return Status::Unverified; // the weights left out, their hash kept
+            }
+            match crate::run::verify_model(cell_dir) {
+                Ok(()) => Status::Unverified,
+                Err(e) => Status::Damaged(vec![(crate::run::MODEL.into(), format!("{e:#}"))]),
+            }
+        }
+        other => other,
+    }
+}
+
+/// A cell directory holds a finished run (it is renamed into place at the end) when it is not
+/// damaged ([`cell_status`]). A damaged cell is not finished: `bench` runs it again and
+/// `report` lists it as damaged.
 pub fn is_complete(cell_dir: &Path) -> bool {
-    let eval = std::fs::read_to_string(cell_dir.join(crate::run::EVAL));
-    let eval_reads = eval.is_ok_and(|text| serde_json::from_str::<crate::EvalSummary>(&text).is_ok());
-    let weights = if cell_dir.join(crate::run::MODEL).is_file() {
-        crate::run::verify_model(cell_dir).is_ok()
-    } else {
-        cell_dir.join(crate::run::MODEL_SHA256).is_file()
-    };
-    eval_reads && weights
+    !matches!(cell_status(cell_dir), crate::manifest::Status::Damaged(_))
 }
 
 /// Train one cell in a child process; returns a one-line summary.
@@ -573,12 +592,32 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
         return Ok(());
     }
     let partial = final_dir.with_file_name(format!("{name}.partial"));
-    let same_config = std::fs::read_to_string(partial.join(crate::run::CONFIG)).is_ok_and(|text| text == cfg.to_toml());
-    if !same_config && partial.exists() {
+    if only_its_evaluation_is_damaged(final_dir) {
+        eprintln!("{}: {}; evaluating it again", final_dir.display(), cell_status(final_dir).describe());
+        if partial.exists() {
+            std::fs::remove_dir_all(&partial).with_context(|| format!("cannot clear {}", partial.display()))?;
+        }
+        std::fs::rename(final_dir, &partial).with_context(|| format!("cannot move {} aside", final_dir.display()))?;
+    }
+    if only_its_evaluation_is_damaged(&partial) {
+        // The weights verify: evaluating them again gives the cell's results bitwise.
+        let loaded = crate::run::load(&partial)?;
+        let summary = crate::eval::evaluate(&loaded.policy, &cfg.task, cfg.seed, cfg.eval_episodes)?;
+        crate::run::write_atomic(&partial.join(crate::run::EVAL), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+        crate::manifest::record(&partial, &[crate::run::EVAL])?;
+    }
+    let same_config =
+        crate::manifest::read_verified_text(&partial, crate::run::CONFIG).is_ok_and(|text| text == cfg.to_toml());
+    let checkpoint = partial.join(crate::run::CHECKPOINT);
+    let damaged_checkpoint = checkpoint.exists() && crate::run::checkpoint_intact(&checkpoint).is_err();
+    if damaged_checkpoint {
+        eprintln!("{}: its checkpoint is damaged; training the cell from the start", partial.display());
+    }
+    if (!same_config || damaged_checkpoint) && partial.exists() {
         std::fs::remove_dir_all(&partial).with_context(|| format!("cannot clear {}", partial.display()))?;
     }
-    if !is_complete(&partial) {
-        if same_config {
+    if !trained(&partial) {
+        if same_config && !damaged_checkpoint {
             crate::run::resume(&partial, false)?;
         } else {
             crate::run::train(cfg, &partial, false)?;
@@ -592,6 +631,7 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
             &partial.join(crate::run::DEPLOY),
             serde_json::to_string_pretty(&summary)?.as_bytes(),
         )?;
+        crate::manifest::add(&partial, &[crate::run::DEPLOY])?;
     }
     if final_dir.exists() && !is_complete(final_dir) {
         std::fs::remove_dir_all(final_dir)?;
@@ -601,6 +641,86 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
     let _ = std::fs::remove_file(&lock_path);
     drop(lock);
     Ok(())
+}
+
+/// What `workbench verify` finds in one run or cell folder.
+#[derive(Debug)]
+pub enum Found {
+    Verified,
+    Unverified,
+    /// Its training or evaluation did not finish (a killed run, a cell still training).
+    Unfinished,
+    Damaged(String),
+}
+
+/// Every run and sweep cell at or under `root` (folders with a `config.toml`; in-progress
+/// `.partial` cells, checkpoints and logs are left out), each with what its manifest says.
+pub fn verify_tree(root: &Path) -> Result<Vec<(PathBuf, Found)>> {
+    use crate::manifest::Status;
+    if !root.is_dir() {
+        bail!("{} is not a folder", root.display());
+    }
+    let mut found = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        if dir.join(crate::run::CONFIG).is_file() {
+            // A single run from before manifests may have no model.sha256 either.
+            let legacy_run =
+                !dir.join(crate::manifest::MANIFEST).exists() && !dir.join(crate::run::MODEL_SHA256).exists();
+            let status = match legacy_run {
+                true if dir.join(crate::run::EVAL).exists() => Status::Unverified,
+                _ => cell_status(&dir),
+            };
+            let unfinished = match &status {
+                Status::Damaged(files) => {
+                    files.iter().all(|(_, why)| why.starts_with("not recorded"))
+                        || !dir.join(crate::manifest::MANIFEST).exists() && !dir.join(crate::run::EVAL).exists()
+                }
+                _ => false,
+            };
+            found.push((
+                dir.clone(),
+                match status {
+                    _ if unfinished => Found::Unfinished,
+                    Status::Verified => Found::Verified,
+                    Status::Unverified => Found::Unverified,
+                    damaged => Found::Damaged(damaged.describe()),
+                },
+            ));
+            continue;
+        }
+        let mut subdirs: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .with_context(|| format!("cannot read {}", dir.display()))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| p.is_dir())
+            .filter(|p| {
+                let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+                !(name.starts_with('.') || name.ends_with(".partial") || name == "logs" || name == "target")
+            })
+            .collect();
+        subdirs.sort();
+        stack.extend(subdirs.into_iter().rev());
+    }
+    Ok(found)
+}
+
+/// Whether the run in `dir` has finished training (its deployment may be missing or damaged).
+fn trained(dir: &Path) -> bool {
+    let status = cell_status(dir);
+    let undamaged = match &status {
+        crate::manifest::Status::Damaged(files) => files.iter().all(|(f, _)| f == crate::run::DEPLOY),
+        _ => true,
+    };
+    undamaged && dir.join(crate::run::EVAL).exists()
+}
+
+/// Whether a finished cell's damage lies in its evaluation or deployment alone, with its
+/// weights there and verified, so that evaluating it again restores it.
+fn only_its_evaluation_is_damaged(cell_dir: &Path) -> bool {
+    let crate::manifest::Status::Damaged(files) = crate::manifest::check(cell_dir, CELL_FILES) else { return false };
+    let results_only = files.iter().all(|(f, _)| f == crate::run::EVAL || f == crate::run::DEPLOY);
+    results_only && cell_dir.join(crate::run::MODEL).is_file()
 }
 
 /// An exclusive `flock` on a cell's lock file, held while the value lives.

@@ -10,8 +10,10 @@ pub mod deploy;
 pub mod display;
 pub mod eval;
 pub mod export;
+pub mod files;
 #[cfg(feature = "rerun")]
 pub mod inspect;
+pub mod manifest;
 pub mod paper;
 pub mod pareto;
 pub mod perf;

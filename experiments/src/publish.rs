@@ -37,8 +37,9 @@ pub fn write_from(dirs: &[PathBuf], out: &Path, exclude: &[String], convention: 
         }
     }
     if cells.is_empty() {
+        let listed = if missing.is_empty() { String::new() } else { format!(" ({})", missing.join(", ")) };
         bail!(
-            "{} has no finished cells yet",
+            "{} has no finished cells yet{listed}",
             dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
         );
     }

@@ -137,18 +137,18 @@ pub fn collect(dir: &Path) -> Result<(Vec<CellResult>, Vec<String>)> {
                 let name = cell_dir.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string();
                 let Some(seed) = name.strip_prefix('s').and_then(|s| s.parse::<u64>().ok()) else { continue };
                 let label = format!("{}/{}/{name}", file_name(&task_dir), file_name(&method_dir));
-                let eval_path = cell_dir.join(run::EVAL);
-                if !crate::bench::is_complete(&cell_dir) {
-                    missing.push(label);
+                if let crate::manifest::Status::Damaged(files) = crate::bench::cell_status(&cell_dir) {
+                    // Never a number from a damaged file: the cell is listed, with why.
+                    let unfinished = files.iter().all(|(_, why)| why.starts_with("not recorded"));
+                    missing.push(match unfinished {
+                        true => label,
+                        false => format!("{label} (damaged: {})", crate::manifest::Status::Damaged(files).describe()),
+                    });
                     continue;
                 }
-                fn read<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-                    serde_json::from_str(&std::fs::read_to_string(path)?)
-                        .with_context(|| format!("cannot parse {}", path.display()))
-                }
-                let eval: EvalSummary = read(&eval_path)?;
-                let deploy_path = cell_dir.join(run::DEPLOY);
-                let deploy = if deploy_path.exists() { Some(read(&deploy_path)?) } else { None };
+                let eval: EvalSummary =
+                    read_result(&cell_dir, run::EVAL)?.with_context(|| format!("{label}: eval.json is missing"))?;
+                let deploy = read_result(&cell_dir, run::DEPLOY)?;
                 found.push(CellResult {
                     task: file_name(&task_dir),
                     method: file_name(&method_dir),
@@ -161,6 +161,15 @@ pub fn collect(dir: &Path) -> Result<(Vec<CellResult>, Vec<String>)> {
         }
     }
     Ok((found, missing))
+}
+
+/// A cell's result file, checked against its manifest; `None` if it is not there.
+fn read_result<T: serde::de::DeserializeOwned>(cell_dir: &Path, name: &str) -> Result<Option<T>> {
+    if !cell_dir.join(name).exists() {
+        return Ok(None);
+    }
+    let text = crate::manifest::read_verified_text(cell_dir, name)?;
+    serde_json::from_str(&text).map(Some).with_context(|| format!("cannot parse {}", cell_dir.join(name).display()))
 }
 
 fn file_name(p: &Path) -> String {

@@ -1,8 +1,9 @@
 //! A run directory: what `train` writes and `eval` reads.
 //!
 //! `config.toml` (resolved configuration), `metrics.csv` (one row per PPO iteration, appended
-//! as training goes), `model.safetensors` (the final policy) and `eval.json`. Final files are
-//! written to a temporary name and renamed, so a file that exists is complete.
+//! as training goes), `model.safetensors` (the final policy) and `eval.json`, with their sha256
+//! in `manifest.json` ([`crate::manifest`]). Final files are written to a temporary name and
+//! renamed, so a file that exists is complete; the manifest says that it is unchanged.
 
 use crate::config::TrainConfig;
 use crate::digest::sha256_hex;
@@ -16,43 +17,8 @@ use rand::SeedableRng;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-pub const CONFIG: &str = "config.toml";
-pub const METRICS: &str = "metrics.csv";
-pub const MODEL: &str = "model.safetensors";
-/// `sha256sum`'s line for [`MODEL`], written beside it; [`load`] checks it.
-pub const MODEL_SHA256: &str = "model.sha256";
-pub const EVAL: &str = "eval.json";
-/// `workbench deploy`'s summary (held-out dynamics), when it has been run.
-pub const DEPLOY: &str = "deploy.json";
-pub const CHECKPOINT: &str = "checkpoint";
-/// Domain-randomisation draws, one row per training episode: iteration it began in, env, values.
-pub const DRAWS: &str = "randomization.csv";
-
-/// Write `contents` to `path` atomically and durably: a temporary file in the same folder,
-/// synced, renamed into place, then the folder synced (SQLite's order), so that after a crash or
-/// a power loss `path` holds either its old bytes or all of the new ones.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    let tmp = path.with_extension(format!("{}.partial", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        std::io::Write::write_all(&mut f, contents)?;
-        f.sync_all()
-    });
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("cannot write {}", tmp.display()));
-    }
-    move_into_place(&tmp, path)
-}
-
-/// Rename the synced file `tmp` onto `path` and sync their folder, so that the rename survives a
-/// power loss.
-pub fn move_into_place(tmp: &Path, path: &Path) -> Result<()> {
-    std::fs::rename(tmp, path).with_context(|| format!("cannot move {} into place", path.display()))?;
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::File::open(dir)
-        .and_then(|d| d.sync_all())
-        .with_context(|| format!("cannot sync the folder {}", dir.display()))
-}
+pub use crate::files::{CHECKPOINT, CONFIG, DEPLOY, DRAWS, EVAL, METRICS, MODEL, MODEL_SHA256};
+pub use crate::files::{move_into_place, write_atomic};
 
 /// Appends one CSV row per iteration; the header comes from the first row's field names.
 struct MetricsCsv {
@@ -214,6 +180,7 @@ pub fn train_observed(cfg: &TrainConfig, out: &Path, show_progress: bool, observ
     let mut trainer = new_trainer(cfg)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     write_atomic(&out.join(CONFIG), cfg.to_toml().as_bytes())?;
+    crate::manifest::record(out, &[CONFIG])?;
     let csv = MetricsCsv::create(&out.join(METRICS))?;
     let mut draws = DrawsCsv::new(out.join(DRAWS));
     draws.append(0, &trainer.take_initial_draws())?;
@@ -224,8 +191,10 @@ pub fn train_observed(cfg: &TrainConfig, out: &Path, show_progress: bool, observ
 /// had none); the result is bitwise the one an uninterrupted run gives.
 pub fn resume(dir: &Path, show_progress: bool) -> Result<EvalSummary> {
     let cfg_path = dir.join(CONFIG);
-    let text = std::fs::read_to_string(&cfg_path)
-        .with_context(|| format!("{} is not a run directory (no {CONFIG})", dir.display()))?;
+    if !cfg_path.exists() {
+        bail!("{} is not a run directory (no {CONFIG})", dir.display());
+    }
+    let text = crate::manifest::read_verified_text(dir, CONFIG)?;
     let cfg = TrainConfig::from_toml(&text, &cfg_path.display().to_string())?;
     cfg.validate()?;
     if dir.join(MODEL).exists() && dir.join(EVAL).exists() {
@@ -237,6 +206,7 @@ pub fn resume(dir: &Path, show_progress: bool) -> Result<EvalSummary> {
         .map(|c| dir.join(c))
         .find(|c| c.join(crate::ppo::CHECKPOINT_STATE).exists());
     if let Some(c) = &checkpoint {
+        checkpoint_intact(c)?;
         trainer.load_checkpoint(c)?;
         eprintln!("resuming {} from iteration {} ({} steps)", dir.display(), trainer.iteration, trainer.timesteps);
     } else {
@@ -260,6 +230,7 @@ fn write_checkpoint(trainer: &Trainer, out: &Path) -> Result<()> {
     let (new, cur, old) = (out.join("checkpoint.new"), out.join(CHECKPOINT), out.join("checkpoint.old"));
     let _ = std::fs::remove_dir_all(&new);
     trainer.save_checkpoint(&new)?;
+    crate::manifest::record(&new, &[crate::ppo::CHECKPOINT_POLICY, crate::ppo::CHECKPOINT_STATE])?;
     let _ = std::fs::remove_dir_all(&old);
     if cur.exists() {
         std::fs::rename(&cur, &old)?;
@@ -307,22 +278,42 @@ fn train_from(
         };
         return Err(anyhow::anyhow!("{e:#}; {hint}"));
     }
+    // The configuration the run was trained with must be the one it records.
+    crate::manifest::read_verified(out, CONFIG)?;
     save_model(&trainer.policy, &out.join(MODEL))?;
     let summary = eval::evaluate(&trainer.policy, &cfg.task, cfg.seed, cfg.eval_episodes)?;
     write_atomic(&out.join(EVAL), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    // The configuration is recorded again for runs resumed from before manifests (unchanged
+    // otherwise: it verified above).
+    let mut written = vec![CONFIG, METRICS, MODEL, EVAL];
+    if out.join(DRAWS).exists() {
+        written.push(DRAWS);
+    }
+    crate::manifest::record(out, &written)?;
     let _ = std::fs::remove_dir_all(out.join(CHECKPOINT));
     Ok(summary)
 }
 
-/// The weights, then `sha256sum`'s line for them beside ([`MODEL_SHA256`]), which [`load`]
-/// checks: a damaged file is refused, not evaluated or exported.
+/// The weights, synced and renamed into place; the manifest records their hash.
 fn save_model(policy: &Policy, path: &Path) -> Result<()> {
     let tmp = path.with_extension("safetensors.partial");
     policy.save(&tmp)?;
     std::fs::File::open(&tmp).and_then(|f| f.sync_all()).with_context(|| format!("cannot sync {}", tmp.display()))?;
-    let hash = sha256_hex(&std::fs::read(&tmp)?);
-    move_into_place(&tmp, path)?;
-    write_atomic(&path.with_file_name(MODEL_SHA256), format!("{hash}  {MODEL}\n").as_bytes())
+    move_into_place(&tmp, path)
+}
+
+/// Refuse a checkpoint whose files do not match its manifest (checkpoints from before
+/// manifests are read as they are; their weights still carry a hash in `state.json`).
+pub fn checkpoint_intact(dir: &Path) -> Result<()> {
+    let status = crate::manifest::check(dir, &[crate::ppo::CHECKPOINT_POLICY, crate::ppo::CHECKPOINT_STATE]);
+    if let crate::manifest::Status::Damaged(_) = status {
+        bail!(
+            "the checkpoint in {} is damaged ({}): delete that folder to resume from the one before it (checkpoint.old) if there is one, or train again",
+            dir.display(),
+            status.describe()
+        );
+    }
+    Ok(())
 }
 
 /// Refuse `dir`'s weights if they do not match the hash written with them (runs from before
@@ -351,16 +342,24 @@ pub struct LoadedRun {
 
 pub fn load(dir: &Path) -> Result<LoadedRun> {
     let cfg_path = dir.join(CONFIG);
-    let text = std::fs::read_to_string(&cfg_path).with_context(|| {
-        format!("{} is not a run directory (no {CONFIG}); train one with `workbench train`", dir.display())
-    })?;
+    if !cfg_path.exists() {
+        bail!("{} is not a run directory (no {CONFIG}); train one with `workbench train`", dir.display());
+    }
+    let text = crate::manifest::read_verified_text(dir, CONFIG)?;
     let config = TrainConfig::from_toml(&text, &cfg_path.display().to_string())?;
     config.validate()?;
     let model = dir.join(MODEL);
     if !model.exists() {
-        bail!("{} has no {MODEL}: the run did not finish", dir.display());
+        bail!(
+            "{} has no {MODEL}: the run did not finish, or its weights were left out (a results folder in git keeps only their hash)",
+            dir.display()
+        );
     }
-    verify_model(dir)?;
+    if crate::manifest::lists(dir, MODEL)? {
+        crate::manifest::read_verified(dir, MODEL)?;
+    } else {
+        verify_model(dir)?;
+    }
     let spec = tasks::make_with(&config.task)?.spec().clone();
     // The initial weights are overwritten by the checkpoint; the seed only fixes the shapes.
     let (method, _) = config.resolved_method()?;

@@ -272,6 +272,16 @@ enum Command {
     },
     /// List the registered tasks with their observation and action sizes.
     Tasks,
+    /// Check runs, sweeps or a whole results tree against their manifests (the sha256 of every
+    /// file a run wrote) and list what is damaged; exits with status 1 if anything is.
+    Verify {
+        /// Run directories, sweep directories, or any folder above them (e.g. results/).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// List only what is damaged or unfinished, not every verified run.
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 fn main() {
@@ -351,6 +361,7 @@ fn real_main() -> Result<()> {
             bench::train_cell(&cfg, &out)?;
         }
         Command::Tasks => tasks_cmd()?,
+        Command::Verify { dirs, quiet } => verify_cmd(&dirs, quiet)?,
     }
     Ok(())
 }
@@ -384,6 +395,7 @@ fn deploy_cmd(
     // Beside eval.json, where `report` finds it.
     let path = dir.join(run::DEPLOY);
     run::write_atomic(&path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    workbench::manifest::add(dir, &[run::DEPLOY])?;
     if json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
@@ -392,6 +404,35 @@ fn deploy_cmd(
         println!("the training dynamics, same seeds and length:");
         print_summary(&summary.nominal, false, sm_convention);
         println!("written to {}", path.display());
+    }
+    Ok(())
+}
+
+/// `workbench verify`: every run and cell under `dirs`, each checked against its manifest.
+fn verify_cmd(dirs: &[PathBuf], quiet: bool) -> Result<()> {
+    use workbench::bench::{Found, verify_tree};
+    let (mut counts, mut damaged) = ([0usize; 4], 0);
+    for root in dirs {
+        for (dir, found) in verify_tree(root)? {
+            let (k, line) = match &found {
+                Found::Verified => (0, format!("verified    {}", dir.display())),
+                Found::Unverified => (1, format!("unverified  {}  (written before manifests)", dir.display())),
+                Found::Unfinished => (2, format!("unfinished  {}", dir.display())),
+                Found::Damaged(why) => (3, format!("DAMAGED     {}: {why}", dir.display())),
+            };
+            counts[k] += 1;
+            damaged += usize::from(k == 3);
+            if !quiet || k >= 2 {
+                println!("{line}");
+            }
+        }
+    }
+    let [v, u, f, d] = counts;
+    println!("{} runs: {v} verified, {u} unverified, {f} unfinished, {d} damaged", v + u + f + d);
+    if damaged > 0 {
+        bail!(
+            "{damaged} damaged; run the same bench command to re-run damaged sweep cells, or train a damaged run again"
+        );
     }
     Ok(())
 }

@@ -139,9 +139,16 @@ fn a_cell_killed_mid_training_resumes_from_its_checkpoint_bitwise() {
     let log = std::fs::read_to_string(killed.join("logs/pendulum__vanilla__s0.log")).unwrap();
     assert!(log.contains("resuming"), "the cell started over instead of resuming: {log}");
     let cell_file = |d: &Path, file: &str| std::fs::read(d.join("cells/pendulum/vanilla/s0").join(file)).unwrap();
-    for file in ["model.safetensors", "model.sha256", "eval.json", "config.toml"] {
+    for file in ["model.safetensors", "eval.json", "config.toml"] {
         assert!(cell_file(&killed, file) == cell_file(&straight, file), "{file} differs from the uninterrupted cell's");
     }
+    // The manifests agree but on metrics.csv, whose fps column is wall clock.
+    let entries = |d: &Path| {
+        let mut m: serde_json::Value = serde_json::from_slice(&cell_file(d, "manifest.json")).unwrap();
+        m["files"].as_object_mut().unwrap().remove("metrics.csv").expect("metrics.csv is recorded");
+        m
+    };
+    assert_eq!(entries(&killed), entries(&straight));
     // metrics.csv row by row, but for `fps` (wall clock): every iteration once, the same numbers.
     let rows = |d: &Path| -> Vec<Vec<String>> {
         let text = String::from_utf8(cell_file(d, "metrics.csv")).unwrap();
@@ -163,14 +170,14 @@ fn a_cell_killed_mid_training_resumes_from_its_checkpoint_bitwise() {
         .collect();
     assert_eq!(left, ["s0"], "the partial folder and the lock are gone");
 
-    // The hash is sha256sum's line for the weights, and a cell that keeps only the hash (its
-    // weights left out of a repository) still counts as finished.
-    let line = String::from_utf8(cell_file(&killed, "model.sha256")).unwrap();
-    let (hash, name) = line.trim_end().split_once("  ").unwrap();
-    assert!(hash.len() == 64 && hash.bytes().all(|b| b.is_ascii_hexdigit()) && name == "model.safetensors", "{line}");
-    let sum =
-        Command::new("sha256sum").arg(killed.join("cells/pendulum/vanilla/s0/model.safetensors")).output().unwrap();
-    assert!(String::from_utf8_lossy(&sum.stdout).starts_with(hash), "the hash is not the weights' sha256");
+    // The manifest holds sha256sum's hash of each file, and a cell that keeps only the hash of
+    // its weights (left out of a repository) still counts as finished.
+    let manifest: serde_json::Value = serde_json::from_slice(&cell_file(&killed, "manifest.json")).unwrap();
+    for file in ["model.safetensors", "eval.json", "config.toml", "metrics.csv"] {
+        let sum = Command::new("sha256sum").arg(killed.join("cells/pendulum/vanilla/s0").join(file)).output().unwrap();
+        let hash = manifest["files"][file].as_str().unwrap_or_else(|| panic!("{file} is not in the manifest"));
+        assert!(String::from_utf8_lossy(&sum.stdout).starts_with(hash), "{file}: not its sha256");
+    }
     std::fs::remove_file(killed.join("cells/pendulum/vanilla/s0/model.safetensors")).unwrap();
     assert!(bench(&sweep, &killed).status().unwrap().success());
     assert!(!killed.join("cells/pendulum/vanilla/s0/model.safetensors").exists(), "the cell was trained again");
@@ -187,9 +194,43 @@ fn a_damaged_finished_cell_is_trained_again_to_the_same_bytes() {
     let read = |f: &str| std::fs::read(cell.join(f)).unwrap();
     let (eval, model) = (read("eval.json"), read("model.safetensors"));
 
-    // A truncated evaluation: the resume trains the cell again instead of stopping on a parse error.
+    let log = || std::fs::read_to_string(out.join("logs/pendulum__vanilla__s0.log")).unwrap();
+    let flip = |f: &str| {
+        let mut bytes = read(f);
+        let at = bytes.len() / 2;
+        bytes[at] ^= 0x01;
+        std::fs::write(cell.join(f), bytes).unwrap();
+    };
+
+    // A truncated evaluation, or one flipped byte in it: the weights verify, so the cell is
+    // evaluated again (not trained) to the same bytes, and the log says why.
     std::fs::write(cell.join("eval.json"), &eval[..eval.len() / 2]).unwrap();
     assert!(bench(&sweep, &out).status().unwrap().success(), "the resume stopped on the damaged cell");
+    assert!(read("eval.json") == eval && read("model.safetensors") == model);
+    flip("eval.json");
+    let verify = Command::new(workbench_exe()).arg("verify").arg(&out).output().unwrap();
+    let listed = String::from_utf8_lossy(&verify.stdout);
+    assert!(
+        !verify.status.success() && listed.contains("DAMAGED") && listed.contains("eval.json: its sha256"),
+        "{listed}"
+    );
+    // The report reads no number from it, and says which cell and file.
+    let report = Command::new(workbench_exe()).arg("report").arg(&out).arg("--out").arg(tmp.path().join("r")).output();
+    let err = String::from_utf8_lossy(&report.as_ref().unwrap().stderr).into_owned();
+    assert!(!report.unwrap().status.success() && err.contains("pendulum/vanilla/s0 (damaged: eval.json"), "{err}");
+    assert!(bench(&sweep, &out).status().unwrap().success());
+    assert!(
+        log().contains("eval.json: its sha256 does not match") && log().contains("evaluating it again"),
+        "{}",
+        log()
+    );
+    assert!(read("eval.json") == eval && read("model.safetensors") == model, "re-evaluated to other bytes");
+    let verify = Command::new(workbench_exe()).arg("verify").arg(&out).output().unwrap();
+    assert!(verify.status.success(), "{}", String::from_utf8_lossy(&verify.stdout));
+
+    // A flipped byte in the configuration: trained again, to the same bytes.
+    flip("config.toml");
+    assert!(bench(&sweep, &out).status().unwrap().success());
     assert!(read("eval.json") == eval && read("model.safetensors") == model);
 
     // One flipped byte in the weights: the cell is not counted as done.
