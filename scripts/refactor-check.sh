@@ -6,9 +6,9 @@
 #   scripts/refactor-check.sh run OUT [BINARY]     # BINARY defaults to target/release/workbench
 #   scripts/refactor-check.sh compare OUT_BEFORE OUT_AFTER
 #
-# The set covers every method on Pendulum, each architecture × regulariser family once more on
-# another Gymnasium task, every robot task (trained, evaluated, deployed) and a two-cell sweep
-# with its report. Only wall-clock figures are left out of the comparison: the `fps` column of
+# The set covers every method on Pendulum, all 12 architecture × regulariser pairs, each family
+# once more on another Gymnasium task, Lunar's Vanilla, every robot task (trained, evaluated,
+# deployed) and a two-cell sweep with its report. Only wall-clock figures are left out of the comparison: the `fps` column of
 # metrics.csv and the timing lines of bench's log. Runs are deterministic per seed, so the same
 # binary gives the same sums on any load.
 set -euo pipefail
@@ -37,6 +37,10 @@ run() {
   train reacher-lipsnet+l2c2 reacher lipsnet+l2c2 2048
   train ant-local_sn+caps ant local_sn+caps 2048
   train lunar-liu_lipschitz+l2c2 lunar liu_lipschitz+l2c2 2048
+  # The two architecture × regulariser pairs no preset or line above trains, and Lunar's Vanilla.
+  train pendulum-local_sn+l2c2 pendulum local_sn+l2c2 2048
+  train pendulum-liu_lipschitz+caps pendulum liu_lipschitz+caps 2048
+  train lunar-vanilla lunar vanilla 2048
   local robot=(--set ppo.n_envs=16 --set ppo.n_steps=24)
   train velocity-vanilla velocity vanilla 768 "${robot[@]}"
   train handstand-lipsnet_caps handstand lipsnet_caps 768 "${robot[@]}"
