@@ -452,9 +452,13 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
                         Ok(summary) => {
                             out.completed += 1;
                             line.finish_with_message(summary);
+                            let _ = std::fs::remove_file(failed_marker(&cell.dir(dir)));
                         }
                         Err(e) => {
                             line.finish_with_message(format!("FAILED: {e:#}"));
+                            // For `report`, which lists the cell as failed with this reason.
+                            let _ =
+                                crate::run::write_atomic(&failed_marker(&cell.dir(dir)), format!("{e:#}\n").as_bytes());
                             out.failed.push((cell.clone(), format!("{e:#}")));
                         }
                     }
@@ -554,6 +558,7 @@ fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path, cores: usize) ->
     if !status.success() {
         let err = std::fs::read_to_string(&log).unwrap_or_default();
         let last = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("cell process failed");
+        let last = last.strip_prefix("error: ").unwrap_or(last);
         bail!("{last} (log: {})", log.display());
     }
     let summary: crate::EvalSummary =
@@ -703,6 +708,13 @@ pub fn verify_tree(root: &Path) -> Result<Vec<(PathBuf, Found)>> {
         stack.extend(subdirs.into_iter().rev());
     }
     Ok(found)
+}
+
+/// `s<seed>.failed` beside a cell: why its last run failed (a diverged run, ...), until it
+/// finishes.
+pub fn failed_marker(cell_dir: &Path) -> PathBuf {
+    let name = cell_dir.file_name().and_then(|n| n.to_str()).unwrap_or("cell");
+    cell_dir.with_file_name(format!("{name}.failed"))
 }
 
 /// Whether the run in `dir` has finished training (its deployment may be missing or damaged).

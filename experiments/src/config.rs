@@ -126,6 +126,31 @@ impl TrainConfig {
     }
 }
 
+/// The keys `train --resume DIR --set` may change: those a checkpoint does not fix.
+const RESUMABLE: &[&str] = &["ppo.", "total_timesteps", "checkpoint_every", "eval_episodes"];
+
+/// A run's configuration `text` with `items` (`key=value`) applied, for a resume with changed
+/// options (a diverged run continued at a saner learning rate, a longer budget). Only the
+/// keys of [`RESUMABLE`] may change: the method, the task and the seed are in the checkpoint.
+pub fn override_for_resume(text: &str, origin: &str, items: &[String]) -> Result<TrainConfig> {
+    let mut table: toml::Table = text.parse().with_context(|| format!("cannot parse {origin}"))?;
+    for item in items {
+        let key = item.split_once('=').map_or(item.as_str(), |(k, _)| k).trim();
+        if !RESUMABLE.iter().any(|r| if r.ends_with('.') { key.starts_with(r) } else { key == *r }) {
+            bail!(
+                "--set {key}: a resume may change only ppo.*, total_timesteps, checkpoint_every and eval_episodes \
+                 (the method, task and seed are fixed by the checkpoint); train a new run for the rest"
+            );
+        }
+        apply_override(&mut table, item)?;
+    }
+    let cfg: TrainConfig = toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| anyhow::anyhow!("--set: {}", e.to_string().trim_end()))?;
+    cfg.validate()?;
+    Ok(cfg)
+}
+
 /// `task` with `task.<key>=<value>` overrides applied (an evaluation on other dynamics or
 /// commands); anything but a task key is refused, as the rest is fixed by the trained run.
 pub fn override_task(task: &tasks::TaskParams, items: &[String]) -> Result<tasks::TaskParams> {

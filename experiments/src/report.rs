@@ -133,6 +133,16 @@ pub fn collect(dir: &Path) -> Result<(Vec<CellResult>, Vec<String>)> {
     };
     for task_dir in subdirs(&cells)? {
         for method_dir in subdirs(&task_dir)? {
+            // Cells whose last run failed (and that have not finished since), with why.
+            for entry in std::fs::read_dir(&method_dir)?.filter_map(|e| e.ok()) {
+                let name = entry.file_name().to_string_lossy().into_owned();
+                let Some(cell) = name.strip_suffix(".failed") else { continue };
+                if !crate::bench::is_complete(&method_dir.join(cell)) || !method_dir.join(cell).exists() {
+                    let why = std::fs::read_to_string(entry.path()).unwrap_or_default();
+                    let why = why.lines().next().unwrap_or("no reason recorded");
+                    missing.push(format!("{}/{}/{cell} (failed: {why})", file_name(&task_dir), file_name(&method_dir)));
+                }
+            }
             for cell_dir in subdirs(&method_dir)? {
                 let name = cell_dir.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string();
                 let Some(seed) = name.strip_prefix('s').and_then(|s| s.parse::<u64>().ok()) else { continue };

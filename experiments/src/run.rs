@@ -190,6 +190,13 @@ pub fn train_observed(cfg: &TrainConfig, out: &Path, show_progress: bool, observ
 /// Continue a killed `train` run in `dir` from its last checkpoint (or from the start if it
 /// had none); the result is bitwise the one an uninterrupted run gives.
 pub fn resume(dir: &Path, show_progress: bool) -> Result<EvalSummary> {
+    resume_with(dir, &[], show_progress)
+}
+
+/// [`resume`] with changed options (`ppo.*`, `total_timesteps`, ...; see
+/// [`crate::config::override_for_resume`]): the run's `config.toml` records them, and the
+/// iterations from the checkpoint on train with them, e.g. a diverged run at a saner rate.
+pub fn resume_with(dir: &Path, overrides: &[String], show_progress: bool) -> Result<EvalSummary> {
     let cfg_path = dir.join(CONFIG);
     if !cfg_path.exists() {
         bail!("{} is not a run directory (no {CONFIG})", dir.display());
@@ -200,6 +207,16 @@ pub fn resume(dir: &Path, show_progress: bool) -> Result<EvalSummary> {
     if dir.join(MODEL).exists() && dir.join(EVAL).exists() {
         bail!("the run in {} has finished; nothing to resume", dir.display());
     }
+    let changed = !overrides.is_empty();
+    let cfg = match changed {
+        false => cfg,
+        true => {
+            let cfg = crate::config::override_for_resume(&text, &cfg_path.display().to_string(), overrides)?;
+            write_atomic(&cfg_path, cfg.to_toml().as_bytes())?;
+            crate::manifest::record(dir, &[CONFIG])?;
+            cfg
+        }
+    };
     let mut trainer = new_trainer(&cfg)?;
     let checkpoint = [CHECKPOINT, "checkpoint.old"]
         .iter()
@@ -208,7 +225,14 @@ pub fn resume(dir: &Path, show_progress: bool) -> Result<EvalSummary> {
     if let Some(c) = &checkpoint {
         checkpoint_intact(c)?;
         trainer.load_checkpoint(c)?;
+        // The checkpoint keeps the adaptive schedule's current rate; a rate the user set wins.
+        if overrides.iter().any(|o| o.trim_start().starts_with("ppo.learning_rate=")) {
+            trainer.optimizer.lr = cfg.ppo.learning_rate;
+        }
         eprintln!("resuming {} from iteration {} ({} steps)", dir.display(), trainer.iteration, trainer.timesteps);
+        if changed {
+            eprintln!("with {} from here on (recorded in {CONFIG})", overrides.join(" "));
+        }
     } else {
         eprintln!("no checkpoint in {}; training from the start", dir.display());
     }
@@ -269,7 +293,8 @@ fn train_from(
         let kept = out.join(CHECKPOINT);
         let hint = if kept.exists() {
             format!(
-                "the last good checkpoint is kept in {}; `workbench train --resume {}` continues from it",
+                "the last good checkpoint is kept in {}; `workbench train --resume {}` continues from it \
+                 (add --set ppo.learning_rate=... to change the options)",
                 kept.display(),
                 out.display()
             )
@@ -308,7 +333,7 @@ pub fn checkpoint_intact(dir: &Path) -> Result<()> {
     let status = crate::manifest::check(dir, &[crate::ppo::CHECKPOINT_POLICY, crate::ppo::CHECKPOINT_STATE]);
     if let crate::manifest::Status::Damaged(_) = status {
         bail!(
-            "the checkpoint in {} is damaged ({}): delete that folder to resume from the one before it (checkpoint.old) if there is one, or train again",
+            "{}: the checkpoint is damaged ({}): delete that folder to resume from the one before it (checkpoint.old) if there is one, or train again",
             dir.display(),
             status.describe()
         );

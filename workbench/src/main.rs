@@ -46,7 +46,9 @@ struct TrainArgs {
     #[arg(long, required_unless_present = "resume")]
     out: Option<PathBuf>,
     /// Continue the killed run in this directory from its last checkpoint.
-    #[arg(long, conflicts_with_all = ["task", "method", "seed", "steps", "out", "config", "set", "episodes"])]
+    /// With --set, only ppo.*, total_timesteps, checkpoint_every and eval_episodes may change
+    /// (e.g. a diverged run continued at a lower ppo.learning_rate).
+    #[arg(long, conflicts_with_all = ["task", "method", "seed", "steps", "out", "config", "episodes"])]
     resume: Option<PathBuf>,
     /// TOML file with any TrainConfig fields (see the config.toml of a run for the full set).
     #[arg(long)]
@@ -511,7 +513,7 @@ fn train_cmd(args: TrainArgs) -> Result<()> {
         if inspect.rerun || inspect.rrd.is_some() {
             bail!("--rerun/--rrd are not available with --resume; use `workbench view` on the finished run");
         }
-        let summary = run::resume(&dir, true)?;
+        let summary = run::resume_with(&dir, &set, true)?;
         print_summary(&summary, false, Convention::Paper);
         return Ok(());
     }

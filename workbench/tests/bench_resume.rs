@@ -241,3 +241,23 @@ fn a_damaged_finished_cell_is_trained_again_to_the_same_bytes() {
     assert!(bench(&sweep, &out).status().unwrap().success());
     assert!(read("model.safetensors") == model, "the damaged weights were kept");
 }
+
+#[test]
+fn a_diverging_cell_fails_with_its_reason_the_others_finish_and_the_report_says_so() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep.toml");
+    // A learning rate of 3 blows the policy up within a few iterations (workbench/tests/resume.rs).
+    let text = ONE_CELL.replace("pendulum = 30720", "pendulum = 8192").replace("n_steps=256", "n_steps=512")
+        + "[grid]\n\"ppo.learning_rate\" = [3.0, 0.0003]\n";
+    std::fs::write(&sweep, text).unwrap();
+    let out = tmp.path().join("sweep");
+    assert!(!bench(&sweep, &out).status().unwrap().success(), "a failed cell fails the sweep command");
+    let cells = out.join("cells/pendulum");
+    assert!(cells.join("vanilla@ppo.learning_rate=0.0003/s0/eval.json").exists(), "the other cell finished");
+    let failed = std::fs::read_to_string(cells.join("vanilla@ppo.learning_rate=3.0/s0.failed")).unwrap();
+    assert!(failed.contains("iteration ") && failed.contains("NaN"), "{failed}");
+    let report = Command::new(workbench_exe()).arg("report").arg(&out).arg("--out").arg(tmp.path().join("r")).output();
+    assert!(report.unwrap().status.success());
+    let md = std::fs::read_to_string(tmp.path().join("r/report.md")).unwrap();
+    assert!(md.contains("vanilla@ppo.learning_rate=3.0/s0 (failed: iteration "), "{md}");
+}

@@ -87,6 +87,21 @@ fn divergence_stops_naming_iteration_and_term_and_keeps_the_checkpoint() {
     assert!(!err.contains("panicked"), "{err}");
     assert!(out.join("checkpoint/state.json").exists(), "the last good checkpoint is kept");
     assert!(!out.join("model.safetensors").exists(), "no final model from a diverged run");
+
+    // The checkpoint resumes with options a checkpoint does not fix, and refuses the rest.
+    let resume = |set: &str| wb().args(["train", "--resume"]).arg(&out).args(["--set", set]).output().unwrap();
+    let o = resume("seed=4");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--set seed") && err.contains("only ppo.*"), "{err}");
+    let o = resume("ppo.learning_rate=3e-4");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("resuming") && err.contains("iteration 4") && err.contains("ppo.learning_rate=3e-4"), "{err}");
+    let config = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(config.contains("learning_rate = 0.0003"), "the config records the new rate: {config}");
+    assert!(out.join("model.safetensors").exists() && out.join("eval.json").exists());
+    let verify = wb().arg("verify").arg(&out).output().unwrap();
+    assert!(verify.status.success(), "{}", String::from_utf8_lossy(&verify.stdout));
 }
 
 #[test]
