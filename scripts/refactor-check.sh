@@ -8,8 +8,8 @@
 #
 # The set covers every method on Pendulum, all 12 architecture × regulariser pairs, each family
 # once more on another Gymnasium task, Lunar's Vanilla, every robot task (trained, evaluated,
-# deployed) and a two-cell sweep with its report. Only wall-clock figures are left out of the comparison: the `fps` column of
-# metrics.csv and the timing lines of bench's log. Runs are deterministic per seed, so the same
+# deployed) and a two-cell sweep with its report. Only wall-clock figures are left out of the
+# comparison: the `fps` column of metrics.csv and the timing lines of bench's log. Runs are deterministic per seed, so the same
 # binary gives the same sums on any load.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
