@@ -68,6 +68,8 @@ EOF
                       { if (c) { for (i = c; i < NF; i++) $i = $(i + 1); NF-- } print }' "$f" > "$f.nofps"
     mv "$f.nofps" "$f"
   done
+  # A manifest hashes metrics.csv as written, fps and all: its other entries are compared.
+  find "$out" -name manifest.json | while read -r f; do grep -v '"metrics.csv"' "$f" > "$f.nofps"; mv "$f.nofps" "$f"; done
   (cd "$out" && find . -type f ! -name SHA256SUMS ! -name '*.stderr' | LC_ALL=C sort | xargs sha256sum) > "$out/SHA256SUMS"
   mkdir -p "$(dirname "$final")"; mv "$out" "$final"
   echo "$(wc -l < "$final/SHA256SUMS") files hashed into $final/SHA256SUMS"

@@ -84,11 +84,7 @@ impl TrainConfig {
             }
             fill_ppo_for_family(&mut table, family)?;
         }
-        let cfg: Self = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| anyhow::anyhow!("override: {}", e.to_string().trim_end()))?;
-        cfg.validate()?;
-        Ok(cfg)
+        checked(table, "override")
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -144,9 +140,14 @@ pub fn override_for_resume(text: &str, origin: &str, items: &[String]) -> Result
         }
         apply_override(&mut table, item)?;
     }
+    checked(table, "--set")
+}
+
+/// The configuration `table` holds, validated; `what` names where a bad key came from.
+fn checked(table: toml::Table, what: &str) -> Result<TrainConfig> {
     let cfg: TrainConfig = toml::Value::Table(table)
         .try_into()
-        .map_err(|e: toml::de::Error| anyhow::anyhow!("--set: {}", e.to_string().trim_end()))?;
+        .map_err(|e: toml::de::Error| anyhow::anyhow!("{what}: {}", e.to_string().trim_end()))?;
     cfg.validate()?;
     Ok(cfg)
 }
