@@ -452,13 +452,9 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
                         Ok(summary) => {
                             out.completed += 1;
                             line.finish_with_message(summary);
-                            let _ = std::fs::remove_file(failed_marker(&cell.dir(dir)));
                         }
                         Err(e) => {
                             line.finish_with_message(format!("FAILED: {e:#}"));
-                            // For `report`, which lists the cell as failed with this reason.
-                            let _ =
-                                crate::run::write_atomic(&failed_marker(&cell.dir(dir)), format!("{e:#}\n").as_bytes());
                             out.failed.push((cell.clone(), format!("{e:#}")));
                         }
                     }
@@ -596,7 +592,26 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
     if is_complete(final_dir) {
         return Ok(());
     }
-    let partial = final_dir.with_file_name(format!("{name}.partial"));
+    // The holder of the lock records why its run failed, for `report` (not a second process
+    // that found the cell taken).
+    let result = train_locked(cfg, final_dir, &final_dir.with_file_name(format!("{name}.partial")));
+    match &result {
+        Ok(()) => {
+            let _ = std::fs::remove_file(failed_marker(final_dir));
+            // Whoever takes the lock next finds the cell complete, so the file can go.
+            let _ = std::fs::remove_file(&lock_path);
+        }
+        Err(e) => {
+            let _ = crate::run::write_atomic(&failed_marker(final_dir), format!("{e:#}\n").as_bytes());
+        }
+    }
+    drop(lock);
+    result
+}
+
+/// [`train_cell`]'s work once it holds the cell's lock.
+fn train_locked(cfg: &TrainConfig, final_dir: &Path, partial: &Path) -> Result<()> {
+    let partial = partial.to_path_buf();
     if only_its_evaluation_is_damaged(final_dir) {
         eprintln!("{}: {}; evaluating it again", final_dir.display(), cell_status(final_dir).describe());
         if partial.exists() {
@@ -641,11 +656,7 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
     if final_dir.exists() && !is_complete(final_dir) {
         std::fs::remove_dir_all(final_dir)?;
     }
-    std::fs::rename(&partial, final_dir).with_context(|| format!("cannot move {} into place", partial.display()))?;
-    // Whoever takes the lock next finds the cell complete, so the file can go.
-    let _ = std::fs::remove_file(&lock_path);
-    drop(lock);
-    Ok(())
+    std::fs::rename(&partial, final_dir).with_context(|| format!("cannot move {} into place", partial.display()))
 }
 
 /// What `workbench verify` finds in one run or cell folder.
