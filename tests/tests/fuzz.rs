@@ -67,20 +67,26 @@ clip_range = 0.2
 lambda_t = 0.1
 "#;
 
-#[test]
-fn config_files_mutated_3000_times() {
+/// `cases` mutations of `seed_text` written to a file `name`, each read by `parse`, which must
+/// give a valid result or a clear error.
+fn mutated_files(cases: u32, rng_seed: u8, name: &str, seed_text: &str, parse: impl Fn(&Path) -> anyhow::Result<()>) {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("config.toml");
-    runner(3000, 1)
+    let path = dir.path().join(name);
+    runner(cases, rng_seed)
         .run(&edits(), |e| {
-            std::fs::write(&path, mutate(CONFIG.as_bytes(), &e)).unwrap();
-            if let Err(err) = TrainConfig::resolve(Some(&path), &[]) {
+            std::fs::write(&path, mutate(seed_text.as_bytes(), &e)).unwrap();
+            if let Err(err) = parse(&path) {
                 prop_assert!(clear(&err), "{err:#}");
             }
             Ok(())
         })
         .unwrap();
     no_partial_files(dir.path());
+}
+
+#[test]
+fn config_files_mutated_3000_times() {
+    mutated_files(3000, 1, "config.toml", CONFIG, |p| TrainConfig::resolve(Some(p), &[]).map(|_| ()));
 }
 
 /// Keys a user sets, with values of every kind (and junk), some of them in range.
@@ -146,18 +152,7 @@ pendulum = 2048
 
 #[test]
 fn sweep_files_mutated_2000_times() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("sweep.toml");
-    runner(2000, 3)
-        .run(&edits(), |e| {
-            std::fs::write(&path, mutate(SWEEP.as_bytes(), &e)).unwrap();
-            if let Err(err) = workbench::bench::Sweep::from_file(&path) {
-                prop_assert!(clear(&err), "{err:#}");
-            }
-            Ok(())
-        })
-        .unwrap();
-    no_partial_files(dir.path());
+    mutated_files(2000, 3, "sweep.toml", SWEEP, |p| workbench::bench::Sweep::from_file(p).map(|_| ()));
 }
 
 #[test]
