@@ -687,13 +687,11 @@ pub fn verify_tree(root: &Path) -> Result<Vec<(PathBuf, Found)>> {
                 true if dir.join(crate::run::EVAL).exists() => Status::Unverified,
                 _ => cell_status(&dir),
             };
-            let unfinished = match &status {
-                Status::Damaged(files) => {
-                    files.iter().all(|(_, why)| why.starts_with("not recorded"))
-                        || !dir.join(crate::manifest::MANIFEST).exists() && !dir.join(crate::run::EVAL).exists()
-                }
-                _ => false,
-            };
+            // A killed run: its manifest lacks the final files, or it predates manifests and has
+            // no evaluation.
+            let legacy_unfinished =
+                !dir.join(crate::manifest::MANIFEST).exists() && !dir.join(crate::run::EVAL).exists();
+            let unfinished = status.is_unfinished() || legacy_unfinished && matches!(status, Status::Damaged(_));
             found.push((
                 dir.clone(),
                 match status {

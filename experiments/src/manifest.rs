@@ -99,7 +99,15 @@ pub enum Status {
     Damaged(Vec<(String, String)>),
 }
 
+/// Why a required file counts as damaged when the manifest does not list it yet.
+const NOT_RECORDED: &str = "not recorded in the manifest (the run did not finish writing it)";
+
 impl Status {
+    /// Damaged only in files the run has not recorded yet: a run still going, or killed.
+    pub fn is_unfinished(&self) -> bool {
+        matches!(self, Self::Damaged(files) if files.iter().all(|(_, why)| why == NOT_RECORDED))
+    }
+
     /// The damaged files, comma-separated with their reasons, for logs and reports.
     pub fn describe(&self) -> String {
         match self {
@@ -120,7 +128,7 @@ pub fn check(dir: &Path, required: &[&str]) -> Status {
     let mut damaged = Vec::new();
     for name in required {
         if !manifest.files.contains_key(*name) {
-            damaged.push((name.to_string(), "not recorded in the manifest (the run did not finish writing it)".into()));
+            damaged.push((name.to_string(), NOT_RECORDED.into()));
         }
     }
     for (name, want) in &manifest.files {

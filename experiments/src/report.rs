@@ -147,12 +147,12 @@ pub fn collect(dir: &Path) -> Result<(Vec<CellResult>, Vec<String>)> {
                 let name = cell_dir.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string();
                 let Some(seed) = name.strip_prefix('s').and_then(|s| s.parse::<u64>().ok()) else { continue };
                 let label = format!("{}/{}/{name}", file_name(&task_dir), file_name(&method_dir));
-                if let crate::manifest::Status::Damaged(files) = crate::bench::cell_status(&cell_dir) {
+                let status = crate::bench::cell_status(&cell_dir);
+                if let crate::manifest::Status::Damaged(_) = status {
                     // Never a number from a damaged file: the cell is listed, with why.
-                    let unfinished = files.iter().all(|(_, why)| why.starts_with("not recorded"));
-                    missing.push(match unfinished {
+                    missing.push(match status.is_unfinished() {
                         true => label,
-                        false => format!("{label} (damaged: {})", crate::manifest::Status::Damaged(files).describe()),
+                        false => format!("{label} (damaged: {})", status.describe()),
                     });
                     continue;
                 }
