@@ -404,7 +404,23 @@ pub struct BenchOutcome {
     pub skipped: usize,
     pub completed: usize,
     pub failed: Vec<(Cell, String)>,
+    /// Why the sweep stopped starting cells: a cell, or `bench` itself, could not write (a
+    /// full disk, a read-only folder, no permission). The cells it had not run are left as
+    /// they were, and no report is written.
+    pub stopped: Option<String>,
 }
+
+/// A cell that stopped on a [`crate::files::StorageFault`] rather than failed.
+#[derive(Debug)]
+struct StorageStop(String);
+
+impl std::fmt::Display for StorageStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for StorageStop {}
 
 /// Run every unfinished cell with `jobs` child processes at a time.
 pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Result<BenchOutcome> {
@@ -432,12 +448,16 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
     );
     overall.set_position(done.len() as u64);
     let queue = Mutex::new(todo.into_iter());
+    let stop = std::sync::atomic::AtomicBool::new(false);
     let outcome = Mutex::new(BenchOutcome { skipped: done.len(), ..Default::default() });
     let exe = std::env::current_exe().context("cannot locate the workbench executable")?;
     std::thread::scope(|scope| {
         for _ in 0..jobs.max(1) {
             scope.spawn(|| {
                 loop {
+                    if stop.load(std::sync::atomic::Ordering::SeqCst) {
+                        break;
+                    }
                     let Some(cell) = queue.lock().expect("queue").next() else { break };
                     let line = multi.insert_before(&overall, ProgressBar::new_spinner());
                     line.set_style(
@@ -452,6 +472,11 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
                         Ok(summary) => {
                             out.completed += 1;
                             line.finish_with_message(summary);
+                        }
+                        Err(e) if e.is::<StorageStop>() || crate::files::StorageFault::of(&e).is_some() => {
+                            stop.store(true, std::sync::atomic::Ordering::SeqCst);
+                            line.finish_with_message(format!("STOPPED: {e:#}"));
+                            out.stopped.get_or_insert_with(|| format!("{}: {e:#}", cell.label()));
                         }
                         Err(e) => {
                             line.finish_with_message(format!("FAILED: {e:#}"));
@@ -531,13 +556,13 @@ fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path, cores: usize) ->
     let cfg = sweep.cell_config(cell)?;
     let final_dir = cell.dir(dir);
     let parent = final_dir.parent().expect("cell dirs have a parent");
-    std::fs::create_dir_all(parent)?;
+    std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
     let config_path = parent.join(format!("s{}.config-{}.toml", cell.seed, std::process::id()));
     crate::run::write_atomic(&config_path, cfg.to_toml().as_bytes())?;
     let logs = dir.join("logs");
-    std::fs::create_dir_all(&logs)?;
+    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
     let log = logs.join(format!("{}__{}__s{}.log", cell.task, cell.variant(), cell.seed));
-    let log_file = std::fs::File::create(&log)?;
+    let log_file = std::fs::File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
     let started = Instant::now();
     let status = Command::new(exe)
         .arg("cell")
@@ -551,6 +576,19 @@ fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path, cores: usize) ->
         .status()
         .context("cannot start the cell process")?;
     let _ = std::fs::remove_file(&config_path);
+    if status.code() == Some(crate::files::STORAGE_EXIT) {
+        let err = std::fs::read_to_string(&log).unwrap_or_default();
+        let said = err.lines().find_map(|l| l.strip_prefix("error: ")).map(str::to_string);
+        if said.is_none() {
+            let _ = std::fs::remove_file(&log); // empty: the disk had no room even for it
+        }
+        let said = said.unwrap_or_else(|| {
+            "the cell process could not write its files (a full disk, a read-only folder or no permission; \
+             its log could not be written either)"
+                .into()
+        });
+        return Err(StorageStop(said).into());
+    }
     if !status.success() {
         let err = std::fs::read_to_string(&log).unwrap_or_default();
         let last = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("cell process failed");
@@ -601,6 +639,8 @@ pub fn train_cell(cfg: &TrainConfig, final_dir: &Path) -> Result<()> {
             // Whoever takes the lock next finds the cell complete, so the file can go.
             let _ = std::fs::remove_file(&lock_path);
         }
+        // A full disk or a read-only folder is not the run's failure: the cell is simply not done.
+        Err(e) if crate::files::StorageFault::of(e).is_some() => {}
         Err(e) => {
             let _ = crate::run::write_atomic(&failed_marker(final_dir), format!("{e:#}\n").as_bytes());
         }

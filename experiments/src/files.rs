@@ -43,3 +43,38 @@ pub fn move_into_place(tmp: &Path, path: &Path) -> Result<()> {
         .and_then(|d| d.sync_all())
         .with_context(|| format!("cannot sync the folder {}", dir.display()))
 }
+
+/// A failure of the storage itself rather than of the run: the disk or quota is full, the
+/// folder is read-only, or the user may not write there. Freeing room or fixing permissions
+/// and running the same command again continues, so a sweep stops starting cells on it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StorageFault {
+    Full,
+    ReadOnly,
+    Denied,
+}
+
+/// The exit status of a command that stopped on a [`StorageFault`] (`EX_IOERR` of sysexits.h),
+/// so that `bench` can tell it from a failed run.
+pub const STORAGE_EXIT: i32 = 74;
+
+impl StorageFault {
+    /// The storage fault behind `e`, if an I/O error in its chain is one.
+    pub fn of(e: &anyhow::Error) -> Option<Self> {
+        e.chain().filter_map(|c| c.downcast_ref::<std::io::Error>()).find_map(|io| match io.raw_os_error()? {
+            libc::ENOSPC | libc::EDQUOT => Some(Self::Full),
+            libc::EROFS => Some(Self::ReadOnly),
+            libc::EACCES | libc::EPERM => Some(Self::Denied),
+            _ => None,
+        })
+    }
+
+    /// What the user can do about it.
+    pub fn advice(self) -> &'static str {
+        match self {
+            Self::Full => "the disk (or quota) is full: free some room, then run the same command again",
+            Self::ReadOnly => "the folder is on a read-only filesystem: choose another --out",
+            Self::Denied => "you may not write there: fix the folder's permissions, or choose another --out",
+        }
+    }
+}

@@ -22,6 +22,7 @@ pub use crate::files::{move_into_place, write_atomic};
 
 /// Appends one CSV row per iteration; the header comes from the first row's field names.
 struct MetricsCsv {
+    path: PathBuf,
     file: std::fs::File,
     wrote_header: bool,
 }
@@ -29,7 +30,7 @@ struct MetricsCsv {
 impl MetricsCsv {
     fn create(path: &Path) -> Result<Self> {
         let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-        Ok(Self { file, wrote_header: false })
+        Ok(Self { path: path.to_path_buf(), file, wrote_header: false })
     }
 
     /// Reopen keeping the header and the first `rows` rows (those up to a checkpoint). A row
@@ -55,15 +56,15 @@ impl MetricsCsv {
             .append(true)
             .open(path)
             .with_context(|| format!("cannot reopen {}", path.display()))?;
-        Ok(Self { file, wrote_header: !kept.is_empty() })
+        Ok(Self { path: path.to_path_buf(), file, wrote_header: !kept.is_empty() })
     }
 
     fn append(&mut self, m: &IterationMetrics) -> Result<()> {
         let value = serde_json::to_value(m)?;
         let fields = value.as_object().expect("metrics serialise as an object");
+        let mut text = String::new();
         if !self.wrote_header {
-            writeln!(self.file, "{}", fields.keys().cloned().collect::<Vec<_>>().join(","))?;
-            self.wrote_header = true;
+            text = format!("{}\n", fields.keys().cloned().collect::<Vec<_>>().join(","));
         }
         let cells: Vec<String> = fields
             .values()
@@ -72,8 +73,13 @@ impl MetricsCsv {
                 other => other.to_string(),
             })
             .collect();
-        writeln!(self.file, "{}", cells.join(","))?;
-        self.file.flush()?;
+        text.push_str(&cells.join(","));
+        text.push('\n');
+        self.file
+            .write_all(text.as_bytes())
+            .and_then(|()| self.file.flush())
+            .with_context(|| format!("cannot write {}", self.path.display()))?;
+        self.wrote_header = true;
         Ok(())
     }
 }
@@ -133,16 +139,20 @@ impl DrawsCsv {
             let mut file =
                 std::fs::File::create(&self.path).with_context(|| format!("cannot create {}", self.path.display()))?;
             let names: Vec<&str> = first.1.iter().map(|(n, _)| n.as_str()).collect();
-            writeln!(file, "iteration,env,{}", names.join(","))?;
+            writeln!(file, "iteration,env,{}", names.join(","))
+                .with_context(|| format!("cannot write {}", self.path.display()))?;
             self.file = Some(file);
         }
         let file = self.file.as_mut().expect("opened above");
+        let mut text = String::new();
         for (env, values) in draws {
             // A record for reading, not the state: the checkpoint keeps the draws bitwise.
             let cells: Vec<String> = values.iter().map(|(_, v)| format!("{v:.6}")).collect();
-            writeln!(file, "{iteration},{env},{}", cells.join(","))?;
+            text.push_str(&format!("{iteration},{env},{}\n", cells.join(",")));
         }
-        file.flush()?;
+        file.write_all(text.as_bytes())
+            .and_then(|()| file.flush())
+            .with_context(|| format!("cannot write {}", self.path.display()))?;
         Ok(())
     }
 }
@@ -178,13 +188,37 @@ pub fn train_observed(cfg: &TrainConfig, out: &Path, show_progress: bool, observ
         );
     }
     let mut trainer = new_trainer(cfg)?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    write_atomic(&out.join(CONFIG), cfg.to_toml().as_bytes())?;
-    crate::manifest::record(out, &[CONFIG])?;
-    let csv = MetricsCsv::create(&out.join(METRICS))?;
-    let mut draws = DrawsCsv::new(out.join(DRAWS));
-    draws.append(0, &trainer.take_initial_draws())?;
-    train_from(cfg, out, trainer, (csv, draws), show_progress, observer)
+    let created = !out.exists();
+    let result = (|| {
+        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        write_atomic(&out.join(CONFIG), cfg.to_toml().as_bytes())?;
+        crate::manifest::record(out, &[CONFIG])?;
+        let csv = MetricsCsv::create(&out.join(METRICS))?;
+        let mut draws = DrawsCsv::new(out.join(DRAWS));
+        draws.append(0, &trainer.take_initial_draws())?;
+        train_from(cfg, out, trainer, (csv, draws), show_progress, observer)
+    })();
+    match result {
+        Err(e) if crate::files::StorageFault::of(&e).is_some() && !out.join(CHECKPOINT).exists() => {
+            // Nothing in it could be resumed: leave no partial run behind.
+            discard_unfinished_run(out, created);
+            Err(e.context(format!("nothing was kept in {}", out.display())))
+        }
+        other => other,
+    }
+}
+
+/// Remove what a fresh run that failed before its first checkpoint wrote into `out` (the
+/// folder too, if the run created it).
+fn discard_unfinished_run(out: &Path, created: bool) {
+    if created {
+        let _ = std::fs::remove_dir_all(out);
+        return;
+    }
+    for name in [CONFIG, METRICS, DRAWS, MODEL, EVAL, crate::manifest::MANIFEST, "checkpoint.new"] {
+        let path = out.join(name);
+        let _ = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
+    }
 }
 
 /// Continue a killed `train` run in `dir` from its last checkpoint (or from the start if it
@@ -253,8 +287,15 @@ fn new_trainer(cfg: &TrainConfig) -> Result<Trainer> {
 fn write_checkpoint(trainer: &Trainer, out: &Path) -> Result<()> {
     let (new, cur, old) = (out.join("checkpoint.new"), out.join(CHECKPOINT), out.join("checkpoint.old"));
     let _ = std::fs::remove_dir_all(&new);
-    trainer.save_checkpoint(&new)?;
-    crate::manifest::record(&new, &[crate::ppo::CHECKPOINT_POLICY, crate::ppo::CHECKPOINT_STATE])?;
+    let written = trainer
+        .save_checkpoint(&new)
+        .with_context(|| format!("cannot write the checkpoint {}", new.display()))
+        .and_then(|()| crate::manifest::record(&new, &[crate::ppo::CHECKPOINT_POLICY, crate::ppo::CHECKPOINT_STATE]));
+    if let Err(e) = written {
+        // The previous checkpoint stays in place, whole.
+        let _ = std::fs::remove_dir_all(&new);
+        return Err(e);
+    }
     let _ = std::fs::remove_dir_all(&old);
     if cur.exists() {
         std::fs::rename(&cur, &old)?;
@@ -301,6 +342,10 @@ fn train_from(
         } else {
             "no checkpoint was written yet".to_string()
         };
+        // A storage fault keeps its I/O error in the chain, for `bench` and the exit status.
+        if crate::files::StorageFault::of(&e).is_some() {
+            return Err(e.context(hint));
+        }
         return Err(anyhow::anyhow!("{e:#}; {hint}"));
     }
     // The configuration the run was trained with must be the one it records.
@@ -322,8 +367,13 @@ fn train_from(
 /// The weights, synced and renamed into place; the manifest records their hash.
 fn save_model(policy: &Policy, path: &Path) -> Result<()> {
     let tmp = path.with_extension("safetensors.partial");
-    policy.save(&tmp)?;
-    std::fs::File::open(&tmp).and_then(|f| f.sync_all()).with_context(|| format!("cannot sync {}", tmp.display()))?;
+    let written = policy.save(&tmp).with_context(|| format!("cannot write {}", tmp.display())).and_then(|()| {
+        std::fs::File::open(&tmp).and_then(|f| f.sync_all()).with_context(|| format!("cannot sync {}", tmp.display()))
+    });
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
     move_into_place(&tmp, path)
 }
 

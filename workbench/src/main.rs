@@ -294,7 +294,18 @@ fn main() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     if let Err(e) = real_main() {
-        eprintln!("error: {e:#}");
+        // A cause whose text its wrapper already ends with (safetensors' I/O errors) once.
+        let mut text = String::new();
+        for cause in e.chain().map(|c| c.to_string()) {
+            if !text.ends_with(&cause) {
+                text = if text.is_empty() { cause } else { format!("{text}: {cause}") };
+            }
+        }
+        eprintln!("error: {text}");
+        if let Some(fault) = workbench::files::StorageFault::of(&e) {
+            eprintln!("{}", fault.advice());
+            std::process::exit(workbench::files::STORAGE_EXIT);
+        }
         std::process::exit(1);
     }
 }
@@ -596,6 +607,17 @@ fn bench_cmd(args: BenchArgs) -> Result<()> {
     );
     for (cell, e) in &outcome.failed {
         eprintln!("  failed: {}: {e}", cell.label());
+    }
+    if let Some(why) = &outcome.stopped {
+        // The report is left as it was: it would need room too, and the sweep is not done.
+        eprintln!("error: the sweep stopped starting cells, because {why}");
+        eprintln!(
+            "the {} finished cells are intact (`workbench verify {}` checks them); free some room or fix the folder, \
+             then run the same command to go on",
+            outcome.completed + outcome.skipped,
+            out.display()
+        );
+        std::process::exit(workbench::files::STORAGE_EXIT);
     }
     let rep = workbench::publish::write(&out, &exclude, sm_convention)?;
     println!("{}", rep.markdown());
