@@ -881,6 +881,9 @@ pub fn submit_slurm(sweep: &Sweep, dir: &Path, opts: &SlurmOptions) -> Result<Sl
     Ok(SlurmSubmission { job_id, cells: cells.len(), script })
 }
 
+/// How many times an array task runs a cell again whose process was killed.
+const KILLED_CELL_RETRIES: usize = 3;
+
 /// The job array script: `cells` array tasks, task i running `exe cell` on line i + 1 of the
 /// tab-separated `table` (index, config, cell directory).
 fn array_script(cells: usize, table: &Path, exe: &Path) -> Result<String> {
@@ -896,12 +899,25 @@ fn array_script(cells: usize, table: &Path, exe: &Path) -> Result<String> {
 #SBATCH --array=0-{last}
 #SBATCH --ntasks=1
 #SBATCH --cpus-per-task=1
+# A task whose node is lost, or that is preempted, goes back in the queue and its cell resumes
+# from its last checkpoint (`checkpoint_every` iterations; set it in the sweep's `set`).
+#SBATCH --requeue
+#SBATCH --open-mode=append
 # (--output is given to sbatch on its command line: #SBATCH lines cannot quote a path.)
-set -euo pipefail
-line=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" {table})
+set -uo pipefail
+line=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" {table}) || exit 1
 IFS=$'	' read -r index config out <<< "$line"
-exec {exe} cell --config "$config" --out "$out"
+# A cell process killed on a node that lives on (the OOM killer, a stray kill) resumes from its
+# checkpoint in place, up to {retries} times; a run that fails (a status below 128) is not retried.
+for attempt in $(seq 1 {retries}); do
+  {exe} cell --config "$config" --out "$out" && exit 0
+  status=$?
+  (( status >= 128 )) || exit "$status"
+  echo "workbench cell for $out was killed by signal $((status - 128)) (attempt $attempt); resuming it from its checkpoint" >&2
+done
+exit "$status"
 "#,
+        retries = KILLED_CELL_RETRIES,
         last = cells.saturating_sub(1),
         table = quoted(table)?,
         exe = quoted(exe)?,
@@ -1107,6 +1123,31 @@ mod tests {
         for name in ["pwned", "pwned2"] {
             assert!(!tmp.path().join(name).exists() && !dir.join(name).exists(), "{name} was created");
         }
+    }
+
+    /// A cell process killed by a signal runs again (and resumes); a failed run does not.
+    #[test]
+    fn the_array_script_runs_a_killed_cell_again_but_not_a_failed_one() {
+        let tmp = tempfile::tempdir().unwrap();
+        let table = tmp.path().join("cells.tsv");
+        std::fs::write(&table, "0\tc.toml\tcells/x/s0\n").unwrap();
+        let runs = tmp.path().join("runs");
+        let task = |fake: &str| {
+            let _ = std::fs::remove_file(&runs);
+            let exe = tmp.path().join("fake-wb");
+            std::fs::write(&exe, format!("#!/bin/bash\necho run >> '{}'\n{fake}\n", runs.display())).unwrap();
+            std::process::Command::new("chmod").arg("+x").arg(&exe).status().unwrap();
+            let script = tmp.path().join("array.sbatch");
+            std::fs::write(&script, array_script(1, &table, &exe).unwrap()).unwrap();
+            let status =
+                std::process::Command::new("bash").arg(&script).env("SLURM_ARRAY_TASK_ID", "0").status().unwrap();
+            (status.code(), std::fs::read_to_string(&runs).unwrap().lines().count())
+        };
+        // Killed on its first two runs, then it finishes.
+        let killed_twice = format!("[[ $(wc -l < '{}') -le 2 ]] && kill -9 $$; exit 0", runs.display());
+        assert_eq!(task(&killed_twice), (Some(0), 3));
+        assert_eq!(task("exit 1"), (Some(1), 1), "a failed run is not retried");
+        assert_eq!(task("kill -9 $$"), (Some(128 + 9), KILLED_CELL_RETRIES), "retries are bounded");
     }
 
     #[test]
