@@ -238,7 +238,15 @@ pub fn resume_with(dir: &Path, overrides: &[String], show_progress: bool) -> Res
     let text = crate::manifest::read_verified_text(dir, CONFIG)?;
     let cfg = TrainConfig::from_toml(&text, &cfg_path.display().to_string())?;
     cfg.validate()?;
-    if dir.join(MODEL).exists() && dir.join(EVAL).exists() {
+    // Finished once its manifest records the weights and the evaluation (or, from before
+    // manifests, once both exist). A run killed between writing them and recording them still
+    // has its checkpoint, and goes on from there to the same bytes.
+    let finished = match crate::manifest::check(dir, &[CONFIG, MODEL, EVAL]) {
+        crate::manifest::Status::Verified => true,
+        crate::manifest::Status::Unverified => dir.join(MODEL).exists() && dir.join(EVAL).exists(),
+        crate::manifest::Status::Damaged(_) => false,
+    };
+    if finished {
         bail!("the run in {} has finished; nothing to resume", dir.display());
     }
     let changed = !overrides.is_empty();
