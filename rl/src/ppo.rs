@@ -900,7 +900,7 @@ impl Trainer {
                 );
             }
         }
-        self.policy.load(&policy_path)?;
+        self.policy.load(&policy_path).with_context(|| format!("cannot load {}", policy_path.display()))?;
         let floats = |x: Vec<Vec<u32>>| x.into_iter().map(|v| v.into_iter().map(f32::from_bits).collect()).collect();
         self.optimizer
             .set_moments(floats(state.adam_m), floats(state.adam_v), state.adam_steps)

@@ -1,6 +1,6 @@
-//! The parsers under 10,000 seeded, generated and mutated inputs (#15): config files, `--set`
-//! values, sweep files, numeric CSVs (`smoothness --csv`, `rollout --actions`), weights and
-//! motion clips. Each input gets a clear error or a valid result, never a panic, and leaves no
+//! The parsers under 11,000 seeded, generated and mutated inputs (#15): config files, `--set`
+//! values, sweep files, numeric CSVs (`smoothness --csv`, `rollout --actions`), weights,
+//! checkpoints and motion clips. Each input gets a clear error or a valid result, never a panic, and leaves no
 //! partial file. The seed is fixed, so a failure reproduces; proptest shrinks it to a small case.
 
 use proptest::prelude::*;
@@ -205,4 +205,52 @@ fn weights_and_motion_clips_mutated_500_times() {
         })
         .unwrap();
     no_partial_files(&run);
+}
+
+/// Checkpoints: a mutated `state.json` (its weights' hash left as it was) or mutated weights
+/// (with the hash taken out, so the safetensors parser sees them) load with a clear error or
+/// into a trainer that then trains an iteration without panicking.
+#[test]
+fn checkpoints_mutated_1000_times() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = TrainConfig::resolve(None, &["ppo.n_steps=64".into(), "ppo.n_envs=2".into()]).unwrap();
+    let trainer = || workbench::Trainer::new(&cfg.task, cfg.ppo.clone(), cfg.resolved_method().unwrap().0, cfg.seed);
+    let mut first = trainer().unwrap();
+    first.run(128, &mut |_, _| Ok(())).unwrap();
+    let checkpoint = dir.path().join("checkpoint");
+    first.save_checkpoint(&checkpoint).unwrap();
+    let state_path = checkpoint.join(workbench::ppo::CHECKPOINT_STATE);
+    let policy_path = checkpoint.join(workbench::ppo::CHECKPOINT_POLICY);
+    let (state, policy) = (std::fs::read(&state_path).unwrap(), std::fs::read(&policy_path).unwrap());
+    let unhashed = {
+        let mut v: serde_json::Value = serde_json::from_slice(&state).unwrap();
+        v["policy_sha256"] = serde_json::Value::Null;
+        serde_json::to_vec(&v).unwrap()
+    };
+    runner(1000, 7)
+        .run(&(edits(), any::<bool>()), |(e, weights)| {
+            if weights {
+                std::fs::write(&state_path, &unhashed).unwrap();
+                std::fs::write(&policy_path, mutate(&policy, &e)).unwrap();
+            } else {
+                std::fs::write(&state_path, mutate(&state, &e)).unwrap();
+                std::fs::write(&policy_path, &policy).unwrap();
+            }
+            let mut t = trainer().unwrap();
+            match t.load_checkpoint(&checkpoint) {
+                Err(err) => {
+                    let names_it = format!("{err:#}").contains(&checkpoint.display().to_string());
+                    prop_assert!(clear(&err) && names_it, "{err:#}");
+                }
+                Ok(()) => {
+                    let next = t.timesteps.saturating_add(1).min(t.timesteps + 128);
+                    if let Err(err) = t.run(next, &mut |_, _| Ok(())) {
+                        prop_assert!(clear(&err), "{err:#}");
+                    }
+                }
+            }
+            Ok(())
+        })
+        .unwrap();
+    no_partial_files(&checkpoint);
 }
