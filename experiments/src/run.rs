@@ -295,10 +295,18 @@ fn new_trainer(cfg: &TrainConfig) -> Result<Trainer> {
 fn write_checkpoint(trainer: &Trainer, out: &Path) -> Result<()> {
     let (new, cur, old) = (out.join("checkpoint.new"), out.join(CHECKPOINT), out.join("checkpoint.old"));
     let _ = std::fs::remove_dir_all(&new);
+    let files = [crate::ppo::CHECKPOINT_POLICY, crate::ppo::CHECKPOINT_STATE];
+    // Synced before the manifest vouches for them, so that after a power loss the checkpoint
+    // is whole or refused, never read short.
+    let sync = |name: &str| {
+        let path = new.join(name);
+        std::fs::File::open(&path).and_then(|f| f.sync_all()).with_context(|| format!("cannot sync {}", path.display()))
+    };
     let written = trainer
         .save_checkpoint(&new)
         .with_context(|| format!("cannot write the checkpoint {}", new.display()))
-        .and_then(|()| crate::manifest::record(&new, &[crate::ppo::CHECKPOINT_POLICY, crate::ppo::CHECKPOINT_STATE]));
+        .and_then(|()| files.iter().try_for_each(|f| sync(f)))
+        .and_then(|()| crate::manifest::record(&new, &files));
     if let Err(e) = written {
         // The previous checkpoint stays in place, whole.
         let _ = std::fs::remove_dir_all(&new);
@@ -310,7 +318,9 @@ fn write_checkpoint(trainer: &Trainer, out: &Path) -> Result<()> {
     }
     std::fs::rename(&new, &cur)?;
     let _ = std::fs::remove_dir_all(&old);
-    Ok(())
+    std::fs::File::open(out)
+        .and_then(|d| d.sync_all())
+        .with_context(|| format!("cannot sync the folder {}", out.display()))
 }
 
 fn train_from(
