@@ -43,6 +43,60 @@ pub struct Sweep {
     /// `shadow_hand = ["task.goal_rotation=\"z\""]`.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub task_set: BTreeMap<String, Vec<String>>,
+    /// `[filters]`: low-pass action filters beside the methods.
+    #[serde(default, skip_serializing_if = "Filters::is_empty")]
+    pub filters: Filters,
+}
+
+/// A sweep's action filters (`tasks::action_filter`), e.g.
+/// `[filters] methods = ["vanilla"]`, `eval = [{ kind = "ema", alpha = 0.2 }]`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Filters {
+    /// The methods whose cells get the filters; empty: every method of the sweep.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub methods: Vec<String>,
+    /// At evaluation and deployment only: for each trained cell and filter, a cell
+    /// `<variant>+<filter>` evaluated from that cell's weights, not trained.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub eval: Vec<tasks::action_filter::FilterSpec>,
+    /// In the training loop too: a trained cell `<variant>+trained-<filter>` per filter.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub train: Vec<tasks::action_filter::FilterSpec>,
+}
+
+impl Filters {
+    fn is_empty(&self) -> bool {
+        self.eval.is_empty() && self.train.is_empty()
+    }
+
+    fn applies_to(&self, method: &str) -> bool {
+        self.methods.is_empty() || self.methods.iter().any(|m| m == method)
+    }
+}
+
+/// The grid key that carries a train-time filter in a cell's point.
+pub const FILTER_AXIS: &str = "task.action_filter";
+
+/// A cell evaluated with an action filter from another cell's weights.
+#[derive(Debug, Clone)]
+pub struct FilterCell {
+    pub base: Cell,
+    pub filter: tasks::action_filter::FilterSpec,
+}
+
+impl FilterCell {
+    pub fn variant(&self) -> String {
+        format!("{}+{}", self.base.variant(), self.filter.label())
+    }
+
+    pub fn dir(&self, sweep_dir: &Path) -> PathBuf {
+        sweep_dir.join("cells").join(&self.base.task).join(self.variant()).join(format!("s{}", self.base.seed))
+    }
+
+    pub fn label(&self) -> String {
+        format!("{} {} s{}", self.base.task, self.variant(), self.base.seed)
+    }
 }
 
 fn default_eval_episodes() -> usize {
@@ -100,6 +154,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             set: Vec::new(),
             grid: BTreeMap::new(),
             task_set: BTreeMap::new(),
+            filters: Filters::default(),
         }),
         "gymnasium" => Ok(Sweep {
             methods,
@@ -114,6 +169,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             set: Vec::new(),
             grid: BTreeMap::new(),
             task_set: BTreeMap::new(),
+            filters: Filters::default(),
         }),
         "robotics_quick" => Ok(Sweep {
             methods: vec!["vanilla".into(), "lipsnet_l2c2".into()],
@@ -124,6 +180,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             set: Vec::new(),
             grid: BTreeMap::new(),
             task_set: BTreeMap::new(),
+            filters: Filters::default(),
         }),
         "robotics" => Ok(Sweep {
             methods,
@@ -137,6 +194,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
                 ("velocity".to_string(), VELOCITY_ACCEPTED_COMMANDS.map(String::from).to_vec()),
                 ("shadow_hand".to_string(), vec!["task.goal_rotation=\"z\"".into(), "task.goal_range=0.25".into()]),
             ]),
+            filters: Filters::default(),
         }),
         "pareto_quick" => Ok(Sweep {
             methods: ["vanilla", "caps", "l2c2", "lipsnet_caps", "lipsnet_l2c2"].map(String::from).to_vec(),
@@ -147,6 +205,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             set: Vec::new(),
             grid: pareto_quick_grid(),
             task_set: BTreeMap::new(),
+            filters: Filters::default(),
         }),
         "paper" => Ok(Sweep {
             methods,
@@ -158,6 +217,7 @@ pub fn preset(name: &str) -> Result<Sweep> {
             set: Vec::new(),
             grid: BTreeMap::new(),
             task_set: BTreeMap::new(),
+            filters: Filters::default(),
         }),
         other => {
             bail!(
@@ -211,15 +271,22 @@ impl Cell {
     /// The method with its grid point, as the report's rows name it: `caps@caps.lambda_t=0.1`
     /// (keys lose their `params.` prefix; several axes are joined by `,`).
     pub fn variant(&self) -> String {
-        if self.point.is_empty() {
-            return self.method.clone();
-        }
+        // A train-time filter is named after the method (`vanilla+trained-ema(0.2)`), not as a point.
+        let filter = self.point.iter().find(|(k, _)| k == FILTER_AXIS);
+        let method = match filter.and_then(|(_, v)| tasks::action_filter::FilterSpec::from_toml(v)) {
+            Some(f) => format!("{}+trained-{}", self.method, f.label()),
+            None => self.method.clone(),
+        };
         let point: Vec<String> = self
             .point
             .iter()
+            .filter(|(k, _)| k != FILTER_AXIS)
             .map(|(k, v)| format!("{}={}", k.strip_prefix("params.").unwrap_or(k), v.trim_matches('"')))
             .collect();
-        let name = format!("{}{POINT_SEPARATOR}{}", self.method, point.join(","));
+        if point.is_empty() {
+            return method;
+        }
+        let name = format!("{method}{POINT_SEPARATOR}{}", point.join(","));
         name.chars().map(|c| if c == '/' || c.is_whitespace() { '_' } else { c }).collect()
     }
 
@@ -321,8 +388,20 @@ impl Sweep {
                 self.cell_config(&probe).map_err(|e| anyhow::anyhow!("{here}: grid axis '{key}' = {v}: {e:#}"))?;
             }
         }
+        for m in &self.filters.methods {
+            if !self.methods.contains(m) {
+                bail!("{}: filters.methods names '{m}', which is not in `methods`", at(&format!("\"{m}\"")));
+            }
+        }
         for cell in self.cells() {
             self.cell_config(&cell).map_err(|e| anyhow::anyhow!("{}: {e:#}", at("key:set")))?;
+        }
+        // Each eval-time filter must suit each task's control rate.
+        for f in self.filter_cells() {
+            let mut task = self.cell_config(&f.base)?.task;
+            task.options.insert(tasks::action_filter::OPTION.into(), toml::Value::try_from(&f.filter)?);
+            tasks::make_with(&task)
+                .map_err(|e| anyhow::anyhow!("{}: filters.eval {}: {e}", at("[filters]"), f.filter.label()))?;
         }
         Ok(())
     }
@@ -351,19 +430,38 @@ impl Sweep {
         let mut cells = Vec::new();
         for task in &self.tasks {
             for method in &self.methods {
-                for point in self.points(method) {
-                    for seed in &self.seeds {
-                        cells.push(Cell {
-                            task: task.clone(),
-                            method: method.clone(),
-                            point: point.clone(),
-                            seed: *seed,
-                        });
+                for base in self.points(method) {
+                    let filtered = self.filters.train.iter().filter(|_| self.filters.applies_to(method)).map(|f| {
+                        let mut p = base.clone();
+                        p.push((FILTER_AXIS.to_string(), f.to_toml()));
+                        p
+                    });
+                    for point in std::iter::once(base.clone()).chain(filtered) {
+                        for seed in &self.seeds {
+                            cells.push(Cell {
+                                task: task.clone(),
+                                method: method.clone(),
+                                point: point.clone(),
+                                seed: *seed,
+                            });
+                        }
                     }
                 }
             }
         }
         cells
+    }
+
+    /// The eval-time filter cells: every trained cell without a filter of the filters'
+    /// methods, with each `filters.eval` filter.
+    pub fn filter_cells(&self) -> Vec<FilterCell> {
+        let bases = self
+            .cells()
+            .into_iter()
+            .filter(|c| self.filters.applies_to(&c.method) && !c.point.iter().any(|(k, _)| k == FILTER_AXIS));
+        bases
+            .flat_map(|b| self.filters.eval.iter().map(move |f| FilterCell { base: b.clone(), filter: f.clone() }))
+            .collect()
     }
 
     pub fn budget(&self, task: &str) -> usize {
@@ -489,7 +587,82 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
         }
     });
     overall.finish();
-    Ok(outcome.into_inner().expect("outcome"))
+    let mut outcome = outcome.into_inner().expect("outcome");
+    if outcome.stopped.is_none() {
+        run_filter_cells(sweep, dir, &mut outcome);
+    }
+    Ok(outcome)
+}
+
+/// Evaluate (and deploy) each eval-time filter cell whose base cell is finished, in this
+/// process: no training, so no child process is needed.
+fn run_filter_cells(sweep: &Sweep, dir: &Path, outcome: &mut BenchOutcome) {
+    for cell in sweep.filter_cells() {
+        let out = cell.dir(dir);
+        if is_complete(&out) {
+            outcome.skipped += 1;
+            continue;
+        }
+        if !is_complete(&cell.base.dir(dir)) {
+            continue; // its base cell failed, and is listed as failed
+        }
+        eprintln!("  {}: evaluating with the filter", cell.label());
+        match filter_cell(&cell.base.dir(dir), &cell.filter, &out) {
+            Ok(()) => outcome.completed += 1,
+            Err(e) if crate::files::StorageFault::of(&e).is_some() => {
+                outcome.stopped = Some(format!("{}: {e:#}", cell.label()));
+                return;
+            }
+            Err(e) => outcome.failed.push((cell.base.clone(), format!("{}: {e:#}", cell.variant()))),
+        }
+    }
+}
+
+/// A run folder `out` holding `base`'s policy evaluated with `filter` on its task: its config
+/// (the base's, with `task.action_filter`), the weights (linked, or copied), `eval.json` and,
+/// on robot tasks, `deploy.json`. Written into `s<seed>.partial` and moved into place.
+pub fn filter_cell(base: &Path, filter: &tasks::action_filter::FilterSpec, out: &Path) -> Result<()> {
+    use crate::run::{CONFIG, DEPLOY, EVAL, METRICS, MODEL};
+    let loaded = crate::run::load(base)?;
+    let mut cfg = loaded.config.clone();
+    cfg.task.options.insert(tasks::action_filter::OPTION.into(), toml::Value::try_from(filter)?);
+    let name = out.file_name().and_then(|n| n.to_str()).context("cell directory name")?;
+    let partial = out.with_file_name(format!("{name}.partial"));
+    if partial.exists() {
+        std::fs::remove_dir_all(&partial).with_context(|| format!("cannot clear {}", partial.display()))?;
+    }
+    std::fs::create_dir_all(&partial).with_context(|| format!("cannot create {}", partial.display()))?;
+    let result = (|| {
+        crate::run::write_atomic(&partial.join(CONFIG), cfg.to_toml().as_bytes())?;
+        // The policy and its training curve are the base cell's.
+        for file in [MODEL, METRICS] {
+            let to = partial.join(file);
+            if file == METRICS && !base.join(file).exists() {
+                continue; // a committed cell may keep it gzipped, or leave it out
+            }
+            if std::fs::hard_link(base.join(file), &to).is_err() {
+                std::fs::copy(base.join(file), &to).with_context(|| format!("cannot write {}", to.display()))?;
+            }
+        }
+        let summary = crate::eval::evaluate(&loaded.policy, &cfg.task, cfg.seed, cfg.eval_episodes)?;
+        crate::run::write_atomic(&partial.join(EVAL), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+        let written: Vec<&str> =
+            [CONFIG, METRICS, MODEL, EVAL].into_iter().filter(|f| partial.join(f).exists()).collect();
+        crate::manifest::record(&partial, &written)?;
+        if tasks::registry::info(&cfg.task.name)?.deploy.is_some() {
+            let summary = crate::deploy::evaluate(&loaded.policy, &cfg.task, &cfg.deploy, cfg.seed, cfg.eval_episodes)?;
+            crate::run::write_atomic(&partial.join(DEPLOY), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+            crate::manifest::add(&partial, &[DEPLOY])?;
+        }
+        if out.exists() {
+            std::fs::remove_dir_all(out).with_context(|| format!("cannot clear {}", out.display()))?;
+        }
+        std::fs::rename(&partial, out).with_context(|| format!("cannot move {} into place", partial.display()))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&partial);
+    }
+    result
 }
 
 /// Delete what killed sweeps left for processes that no longer run: the `s<seed>.config-<pid>.toml`

@@ -162,7 +162,9 @@ pub fn run_seeded(
                         let r = t.step(act, o);
                         ep.ret += r.reward;
                         ep.rewards.push(r.reward);
-                        ep.actions.push(act.iter().map(|v| *v as f64).collect());
+                        // What the actuators got: after the task's action filter, if it has one.
+                        let applied = t.applied_action().unwrap_or(act);
+                        ep.actions.push(applied.iter().map(|v| *v as f64).collect());
                         if let Some(data) = t.physics().filter(|_| record_frames) {
                             ep.frames.push(tasks::mujoco_env::geom_poses(data));
                         }

@@ -104,6 +104,44 @@ pub struct Report {
     pub excluded_tasks: Vec<String>,
     /// Cells found without results (unfinished or failed).
     pub missing_cells: Vec<String>,
+    /// The rows whose actions pass through a low-pass filter.
+    pub filters: Vec<FilterRow>,
+}
+
+/// A report row whose cells ran with `task.action_filter`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FilterRow {
+    pub task: String,
+    pub method: String,
+    pub filter: String,
+    /// In the training loop too (`+trained-`), or at evaluation and deployment only.
+    pub trained: bool,
+    /// The filter's group delay at 0 Hz at the task's control rate.
+    pub group_delay_ms: f64,
+}
+
+/// The filter rows among `cells`, one per task and row, from their configs.
+fn filter_rows(cells: &[CellResult]) -> Vec<FilterRow> {
+    let mut rows: Vec<FilterRow> = Vec::new();
+    for c in cells {
+        if rows.iter().any(|r| r.task == c.task && r.method == c.method) {
+            continue;
+        }
+        let Ok(text) = crate::manifest::read_verified_text(&c.dir, run::CONFIG) else { continue };
+        let Ok(cfg) = crate::TrainConfig::from_toml(&text, run::CONFIG) else { continue };
+        let Some(value) = cfg.task.options.get(tasks::action_filter::OPTION) else { continue };
+        let Ok(spec) = value.clone().try_into::<tasks::action_filter::FilterSpec>() else { continue };
+        let Ok(dt) = tasks::make(&c.task).map(|t| t.spec().control_dt) else { continue };
+        let Ok(delay) = spec.group_delay_s(dt) else { continue };
+        rows.push(FilterRow {
+            task: c.task.clone(),
+            method: c.method.clone(),
+            filter: spec.label(),
+            trained: c.method.contains("+trained-"),
+            group_delay_ms: delay * 1e3,
+        });
+    }
+    rows
 }
 
 /// A finished cell read back.
@@ -280,6 +318,7 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
         fronts,
         excluded_tasks: exclude.to_vec(),
         missing_cells: missing,
+        filters: filter_rows(cells),
     }
 }
 
@@ -400,6 +439,25 @@ impl Report {
         md
     }
 
+    /// The action filters of the filter rows, with their delay.
+    fn filters_markdown(&self) -> String {
+        if self.filters.is_empty() {
+            return String::new();
+        }
+        let mut md = String::from(
+            "\n## Action filters\n\nRows `<method>+<filter>` evaluate the method's trained policy through a low-pass \
+             filter on its clipped actions, at evaluation (and deployment) only; `<method>+trained-<filter>` trained \
+             with it too. Their Sm is measured on the filtered actions, which are what the actuators get. The delay is \
+             the filter's group delay at 0 Hz at the task's control rate.\n\n\
+             | task | row | filter | where | delay (ms) |\n|---|---|---|---|---|\n",
+        );
+        for f in &self.filters {
+            let place = if f.trained { "training and evaluation" } else { "evaluation only" };
+            let _ = writeln!(md, "| {} | {} | {} | {place} | {:.0} |", f.task, f.method, f.filter, f.group_delay_ms);
+        }
+        md
+    }
+
     pub fn markdown(&self) -> String {
         let scale = match self.sm_convention {
             Convention::Paper => "Sm on the seed paper's scale (|FFT| of env-unit actions, per episode)",
@@ -456,6 +514,7 @@ impl Report {
                 }
             }
         }
+        md += &self.filters_markdown();
         md += &self.deployment_markdown();
         md += &self.fronts_markdown();
         let _ = write!(

@@ -5,6 +5,7 @@
 //! limit (Gymnasium's `TimeLimit` wrapper). One file per task, each reward term a small named
 //! function; [`registry`] maps names to constructors; [`VecEnv`] steps N copies on all cores.
 
+pub mod action_filter;
 pub mod ant;
 pub mod commands;
 pub mod deploy;
@@ -129,6 +130,12 @@ pub trait Task: Send {
     /// Apply `action` for one control step. Out-of-bound actions are handled as the reference
     /// task does (Pendulum clips; MuJoCo clamps `ctrl` to `ctrlrange`).
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> StepResult;
+
+    /// The action the last step applied, when it differs from the one given (a task wrapped in
+    /// an [`action_filter::Filtered`]): what the actuators got, which Sm is measured on.
+    fn applied_action(&self) -> Option<&[f32]> {
+        None
+    }
 
     /// The last step's reward terms, in the order of `spec().reward_terms` (no allocation: the
     /// rollout reads them every step).

@@ -137,5 +137,13 @@ pub fn make(name: &str) -> Result<Box<dyn Task>, TaskError> {
 
 /// Build the task a `[task]` table names, with its options.
 pub fn make_with(params: &TaskParams) -> Result<Box<dyn Task>, TaskError> {
-    (info(&params.name)?.make)(params)
+    let info = info(&params.name)?;
+    let Some(filter) = params.options.get(crate::action_filter::OPTION) else { return (info.make)(params) };
+    // `task.action_filter` wraps whichever task in the filter; the task never sees the key.
+    let spec: crate::action_filter::FilterSpec = filter.clone().try_into().map_err(|e: toml::de::Error| {
+        TaskError::Config { task: info.name, reason: format!("task.action_filter: {}", e.to_string().trim_end()) }
+    })?;
+    let mut inner = params.clone();
+    inner.options.remove(crate::action_filter::OPTION);
+    Ok(Box::new(crate::action_filter::Filtered::new((info.make)(&inner)?, &spec)?))
 }

@@ -124,7 +124,8 @@ enum Command {
         sm_convention: Convention,
         /// Change the task for this evaluation only, `task.<key>=<value>` (e.g. held-out
         /// dynamics or command ranges: `--set task.commands.lin_vel_x=[0.0,1.0]`,
-        /// `--set task.domain_randomization=false`).
+        /// `--set task.domain_randomization=false`; a low-pass action filter, whose output Sm
+        /// is measured on: `--set 'task.action_filter={kind="butterworth",order=2,cutoff_hz=4.0}'`).
         #[arg(long = "set", value_name = "task.KEY=VALUE")]
         set: Vec<String>,
         #[command(flatten)]
@@ -148,7 +149,9 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Convention::Paper)]
         sm_convention: Convention,
         /// Change the deployment, `deploy.<key>=<value>` (e.g. `--set deploy.friction=[0.05,0.1]`,
-        /// `--set deploy.push_velocity=[0.0,0.0]`).
+        /// `--set deploy.push_velocity=[0.0,0.0]`), or the task, `task.<key>=<value>` (e.g. an
+        /// action filter: `--set 'task.action_filter={kind="ema",alpha=0.2}'`; the figures are then
+        /// printed, not written to deploy.json)
         #[arg(long = "set", value_name = "deploy.KEY=VALUE")]
         set: Vec<String>,
         /// Start from the task's own `[deploy]` defaults instead of the run's `config.toml`
@@ -397,18 +400,25 @@ fn deploy_cmd(
         true => (workbench::deploy::deployment(&loaded.config.task)?.defaults)(),
         false => loaded.config.deploy.clone(),
     };
-    let cfg = workbench::config::override_deploy(&base, set)?;
-    let (policy, trained, seed) = (&loaded.policy, &loaded.config.task, loaded.config.seed);
+    // `task.*` items change the trained task (an eval-time action filter, ...); `deploy.*` the deployment.
+    let (task_set, deploy_set): (Vec<String>, Vec<String>) =
+        set.iter().cloned().partition(|item| item.trim_start().starts_with("task."));
+    let cfg = workbench::config::override_deploy(&base, &deploy_set)?;
+    let task = workbench::config::override_task(&loaded.config.task, &task_set)?;
+    let (policy, trained, seed) = (&loaded.policy, &task, loaded.config.seed);
     let mut summary = workbench::deploy::evaluate(policy, trained, &cfg, seed, episodes)?;
     if let Some(mut ins) = open_inspector(inspect, "workbench-deploy")? {
         set_convention(&mut ins, sm_convention);
         let (task, eps) = workbench::deploy::run(policy, trained, &cfg, seed, episodes, true)?;
         summary.held_out = log_recorded(&ins, &task, &eps)?;
     }
-    // Beside eval.json, where `report` finds it.
+    // Beside eval.json, where `report` finds it; not when the task was changed, whose figures
+    // are not the run's.
     let path = dir.join(run::DEPLOY);
-    run::write_atomic(&path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
-    workbench::manifest::add(dir, &[run::DEPLOY])?;
+    if task_set.is_empty() {
+        run::write_atomic(&path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
+        workbench::manifest::add(dir, &[run::DEPLOY])?;
+    }
     if json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
@@ -416,7 +426,10 @@ fn deploy_cmd(
         print_summary(&summary.held_out, false, sm_convention);
         println!("the training dynamics, same seeds and length:");
         print_summary(&summary.nominal, false, sm_convention);
-        println!("written to {}", path.display());
+        match task_set.is_empty() {
+            true => println!("written to {}", path.display()),
+            false => println!("not written to {} (the task was changed with --set)", path.display()),
+        }
     }
     Ok(())
 }
