@@ -86,8 +86,14 @@ pub struct FilterCell {
 }
 
 impl FilterCell {
+    /// `vanilla+ema(0.2)`; with a grid point, the filter joins the method:
+    /// `vanilla+ema(0.2)@ppo.ent_coef=0.0`.
     pub fn variant(&self) -> String {
-        format!("{}+{}", self.base.variant(), self.filter.label())
+        let base = self.base.variant();
+        match base.split_once(POINT_SEPARATOR) {
+            Some((method, point)) => format!("{method}+{}{POINT_SEPARATOR}{point}", self.filter.label()),
+            None => format!("{base}+{}", self.filter.label()),
+        }
     }
 
     pub fn dir(&self, sweep_dir: &Path) -> PathBuf {

@@ -61,18 +61,39 @@ pub fn return_lost_per_10pct(points: &[FrontPoint]) -> Option<f64> {
 impl FrontPoint {
     /// The point of a report row: its method (with any grid point) and the means and sds of
     /// its return and Sm over seeds.
+    /// A filter row's strength is its setting, so that a filter's rows make one front:
+    /// `vanilla+ema(0.2)` is method `vanilla+ema` at `alpha=0.2`, `vanilla+butter(2,3Hz)`
+    /// method `vanilla+butter(2)` at `cutoff_hz=3`.
     pub fn of_row(variant: &str, (return_mean, return_sd): (f64, f64), (sm_mean, sm_sd): (f64, f64)) -> Self {
         let (method, settings) = split_variant(variant);
-        Self {
-            variant: variant.to_string(),
-            method: method.to_string(),
-            settings: settings.into_iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
-            return_mean,
-            return_sd,
-            sm_mean,
-            sm_sd,
+        let mut settings: Vec<(String, String)> =
+            settings.into_iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+        let method = match filter_strength(method) {
+            Some((family, key, value)) => {
+                settings.insert(0, (key.to_string(), value));
+                family
+            }
+            None => method.to_string(),
+        };
+        Self { variant: variant.to_string(), method, settings, return_mean, return_sd, sm_mean, sm_sd }
+    }
+}
+
+/// A filter row's family and strength (see [`FrontPoint::of_row`]), or `None` for other rows.
+fn filter_strength(method: &str) -> Option<(String, &'static str, String)> {
+    let (base, filter) = method.split_once('+')?;
+    let inner = |f: &str, name: &str| f.strip_prefix(name)?.strip_prefix('(')?.strip_suffix(')').map(str::to_string);
+    for trained in ["", "trained-"] {
+        let Some(f) = filter.strip_prefix(trained) else { continue };
+        if let Some(alpha) = inner(f, "ema") {
+            return Some((format!("{base}+{trained}ema"), "alpha", alpha));
+        }
+        if let Some((order, cutoff)) = inner(f, "butter").as_deref().and_then(|a| a.split_once(',')) {
+            let cutoff = cutoff.strip_suffix("Hz")?.to_string();
+            return Some((format!("{base}+{trained}butter({order})"), "cutoff_hz", cutoff));
         }
     }
+    None
 }
 
 /// Every task's per-method fronts and its all-method front, from `(task, point)` per report
@@ -131,6 +152,24 @@ mod tests {
         assert_eq!(non_dominated(&[(1.0, 1.0), (0.0, 2.0), (0.0, 2.0)]), vec![0]);
         assert_eq!(non_dominated(&[]), Vec::<usize>::new());
         assert_eq!(non_dominated(&[(3.0, 1.0), (3.0, 1.0)]), vec![0]);
+    }
+
+    #[test]
+    fn a_filter_s_rows_make_one_front_over_its_strength() {
+        let p = FrontPoint::of_row("vanilla+ema(0.2)", (-1.0, 0.0), (0.5, 0.0));
+        assert_eq!((p.method.as_str(), p.settings.clone()), ("vanilla+ema", vec![("alpha".into(), "0.2".into())]));
+        let p = FrontPoint::of_row("vanilla+trained-butter(2,3Hz)", (-1.0, 0.0), (0.5, 0.0));
+        assert_eq!(p.method, "vanilla+trained-butter(2)");
+        assert_eq!(p.settings, vec![("cutoff_hz".to_string(), "3".to_string())]);
+        let p = FrontPoint::of_row("vanilla+ema(0.2)@ppo.ent_coef=0.0", (-1.0, 0.0), (0.5, 0.0));
+        assert_eq!(p.method, "vanilla+ema");
+        assert_eq!(p.settings.len(), 2);
+        // Method names with a `+` that are no filter stay as they are.
+        assert_eq!(FrontPoint::of_row("lipsnet+caps", (0.0, 0.0), (0.0, 0.0)).method, "lipsnet+caps");
+        let rows = ["vanilla", "vanilla+ema(0.8)", "vanilla+ema(0.2)"]
+            .map(|v| ("pendulum", FrontPoint::of_row(v, (-1.0, 0.0), (0.5, 0.0))));
+        let fronts = fronts(rows);
+        assert!(fronts.iter().any(|f| f.method == "vanilla+ema"), "{fronts:?}");
     }
 
     fn point(variant: &str, ret: f64, sm: f64) -> FrontPoint {
