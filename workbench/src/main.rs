@@ -167,6 +167,10 @@ enum Command {
         dir: PathBuf,
         #[arg(long, default_value_t = 3)]
         episodes: usize,
+        /// Change the task for this replay only, `task.<key>=<value>` (as `eval --set`; e.g.
+        /// `--set 'task.action_filter={kind="ema",alpha=0.2}'`).
+        #[arg(long = "set", value_name = "task.KEY=VALUE")]
+        set: Vec<String>,
         #[command(flatten)]
         inspect: InspectArgs,
     },
@@ -342,13 +346,15 @@ fn real_main() -> Result<()> {
         Command::Deploy { dir, episodes, json, sm_convention, set, task_defaults, inspect } => {
             deploy_cmd(&dir, episodes, json, sm_convention, &set, task_defaults, &inspect)?
         }
-        Command::View { dir, episodes, inspect } => {
+        Command::View { dir, episodes, set, inspect } => {
             if episodes == 0 {
                 bail!("--episodes must be at least 1");
             }
+            let mut loaded = run::load(&dir)?;
+            loaded.config.task = workbench::config::override_task(&loaded.config.task, &set)?;
             let target = if inspect.rrd.is_none() { InspectArgs { rerun: true, rrd: None } } else { inspect };
             let ins = open_inspector(&target, "workbench-view")?.expect("a target is set");
-            let summary = inspect_episodes(&ins, &dir, episodes)?;
+            let summary = inspect_loaded(&ins, &loaded, episodes)?;
             print_summary(&summary, false, Convention::Paper);
         }
         Command::Export { dir, out, check, json } => export_cmd(&dir, &out, check, json)?,
