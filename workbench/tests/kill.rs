@@ -3,19 +3,11 @@
 //! with strace): every resumed sweep is byte-identical to one never killed. Without strace the
 //! script says SKIP and this test reports the skip.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
 #[test]
 fn a_sweep_killed_while_writing_any_file_resumes_to_the_same_bytes() {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/kill-check.sh");
-    let out = Command::new("bash").arg(script).arg(env!("CARGO_BIN_EXE_workbench")).output().expect("run the script");
-    let table = String::from_utf8_lossy(&out.stdout).into_owned();
-    if out.status.code() == Some(3) {
-        eprintln!("{}", table.lines().find(|l| l.starts_with("SKIP:")).unwrap_or("SKIP"));
-        return;
-    }
-    assert!(out.status.success(), "{table}\n{}", String::from_utf8_lossy(&out.stderr));
+    let Some(table) = common::check_script("kill-check.sh") else { return };
     // One row per file kind, each with kills that all resumed to the same bytes.
     let rows: Vec<Vec<&str>> = table.lines().skip(2).map(|l| l.split('|').map(str::trim).collect()).collect();
     assert_eq!(rows.len(), 8, "{table}");
