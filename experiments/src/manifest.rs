@@ -53,6 +53,16 @@ pub fn record(dir: &Path, names: &[&str]) -> Result<()> {
     files::write_atomic(&dir.join(MANIFEST), serde_json::to_string_pretty(&manifest)?.as_bytes())
 }
 
+/// The sha256 recorded for `name` in `dir`: its manifest's entry, or for the weights of a run
+/// from before manifests, `model.sha256`'s.
+pub fn recorded_hash(dir: &Path, name: &str) -> Option<String> {
+    if let Some(hash) = read(dir).ok().flatten().and_then(|m| m.files.get(name).cloned()) {
+        return Some(hash);
+    }
+    let line = (name == files::MODEL).then(|| std::fs::read_to_string(dir.join(files::MODEL_SHA256)).ok())??;
+    line.split_whitespace().next().map(str::to_string)
+}
+
 /// [`record`] in a folder that has a manifest; one from before manifests is left without.
 pub fn add(dir: &Path, names: &[&str]) -> Result<()> {
     if dir.join(MANIFEST).exists() { record(dir, names) } else { Ok(()) }

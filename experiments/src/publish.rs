@@ -17,23 +17,36 @@ pub fn write(dir: &Path, exclude: &[String], convention: Convention) -> Result<R
 }
 
 /// [`write`] over the cells of several sweep directories (e.g. one sweep per budget or seed
-/// count), into `out`. A task × method × seed found in two of them is an error.
+/// count), into `out`. A task × method × seed found in two of them is taken once when both are
+/// the same run (the same recorded weights and evaluation figures: a filter sweep retrains the
+/// table's Vanilla cells bitwise); otherwise it is an error.
 pub fn write_from(dirs: &[PathBuf], out: &Path, exclude: &[String], convention: Convention) -> Result<Report> {
-    let (mut cells, mut missing) = (Vec::new(), Vec::new());
+    let (mut cells, mut missing) = (Vec::new(), Vec::<String>::new());
     for dir in dirs {
-        let (c, m) = report::collect(dir)?;
-        cells.extend(c);
+        let (found, m) = report::collect(dir)?;
         missing.extend(m);
-    }
-    let mut seen = std::collections::BTreeSet::new();
-    for c in &cells {
-        if !seen.insert((c.task.clone(), c.method.clone(), c.seed)) {
-            bail!(
-                "{}/{}/s{} is in more than one of the sweep directories; give each cell once",
-                c.task,
-                c.method,
-                c.seed
-            );
+        for c in found {
+            let Some(first) = cells.iter().find(|f: &&report::CellResult| {
+                (f.task.as_str(), f.method.as_str(), f.seed) == (c.task.as_str(), c.method.as_str(), c.seed)
+            }) else {
+                cells.push(c);
+                continue;
+            };
+            let weights = |d: &Path| crate::manifest::recorded_hash(d, crate::run::MODEL);
+            let same_run = weights(&first.dir).is_some()
+                && weights(&first.dir) == weights(&c.dir)
+                && (first.eval.return_mean, first.eval.sm_mean) == (c.eval.return_mean, c.eval.sm_mean);
+            if !same_run {
+                bail!(
+                    "{}/{}/s{} is in more than one of the sweep directories ({} and {}) with other results; \
+                     give each cell once",
+                    c.task,
+                    c.method,
+                    c.seed,
+                    first.dir.display(),
+                    c.dir.display()
+                );
+            }
         }
     }
     if cells.is_empty() {

@@ -88,9 +88,23 @@ fn filter_cells_are_evaluated_reproduced_reported_and_refused_by_export() {
     assert!(!ok && err.contains("action_filter") && !onnx.exists(), "{err}");
     let (ok, _, err) = wb(&["export", base.to_str().unwrap(), "--out", onnx.to_str().unwrap()]);
     assert!(ok, "{err}");
+    // One report over two sweeps holding the same runs takes each cell once; other results
+    // under one cell name are refused.
+    let both = tmp.path().join("both");
+    let (ok, _, err) = wb(&["report", a.to_str().unwrap(), b.to_str().unwrap(), "--out", both.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let table = std::fs::read_to_string(both.join("report.md")).unwrap();
+    assert!(table.lines().any(|l| l.starts_with("| vanilla | 1 |")), "{table}");
+    let other = tmp.path().join("other.toml");
+    std::fs::write(&other, SWEEP.replace("pendulum = 1024", "pendulum = 512")).unwrap();
+    let c = tmp.path().join("c");
+    let (ok, _, err) = wb(&["bench", "--sweep", other.to_str().unwrap(), "--out", c.to_str().unwrap(), "--jobs", "1"]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = wb(&["report", a.to_str().unwrap(), c.to_str().unwrap(), "--out", both.to_str().unwrap()]);
+    assert!(!ok && err.contains("more than one of the sweep directories"), "{err}");
     // A sweep naming a filter the task's control rate cannot take is refused before it runs.
     std::fs::write(&sweep, SWEEP.replace("cutoff_hz = 3.0", "cutoff_hz = 15.0")).unwrap();
     let (ok, _, err) =
-        wb(&["bench", "--sweep", sweep.to_str().unwrap(), "--out", tmp.path().join("c").to_str().unwrap()]);
+        wb(&["bench", "--sweep", sweep.to_str().unwrap(), "--out", tmp.path().join("d").to_str().unwrap()]);
     assert!(!ok && err.contains("cutoff_hz") && err.contains("filters.eval"), "{err}");
 }
