@@ -402,8 +402,12 @@ impl Sweep {
         for cell in self.cells() {
             self.cell_config(&cell).map_err(|e| anyhow::anyhow!("{}: {e:#}", at("key:set")))?;
         }
-        // Each eval-time filter must suit each task's control rate.
+        // Each eval-time filter must suit each task's control rate: once per task and filter.
+        let mut checked = BTreeSet::new();
         for f in self.filter_cells() {
+            if !checked.insert((f.base.task.clone(), f.filter.label())) {
+                continue;
+            }
             let mut task = self.cell_config(&f.base)?.task;
             task.options.insert(tasks::action_filter::OPTION.into(), toml::Value::try_from(&f.filter)?);
             tasks::make_with(&task)
@@ -628,11 +632,21 @@ fn run_filter_cells(sweep: &Sweep, dir: &Path, outcome: &mut BenchOutcome) {
 /// (the base's, with `task.action_filter`), the weights (linked, or copied), `eval.json` and,
 /// on robot tasks, `deploy.json`. Written into `s<seed>.partial` and moved into place.
 pub fn filter_cell(base: &Path, filter: &tasks::action_filter::FilterSpec, out: &Path) -> Result<()> {
-    use crate::run::{CONFIG, DEPLOY, EVAL, METRICS, MODEL};
+    use crate::run::{CONFIG, EVAL, METRICS, MODEL};
     let loaded = crate::run::load(base)?;
     let mut cfg = loaded.config.clone();
     cfg.task.options.insert(tasks::action_filter::OPTION.into(), toml::Value::try_from(filter)?);
     let name = out.file_name().and_then(|n| n.to_str()).context("cell directory name")?;
+    let parent = out.parent().context("a cell directory has a parent")?;
+    std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
+    // Two `bench` processes on one folder never evaluate one filter cell at once.
+    let lock_path = out.with_file_name(format!("{name}.lock"));
+    let Some(_lock) = CellLock::try_acquire(&lock_path)? else {
+        bail!("{} is being evaluated by another process (it holds {})", out.display(), lock_path.display());
+    };
+    if is_complete(out) {
+        return Ok(());
+    }
     let partial = out.with_file_name(format!("{name}.partial"));
     if partial.exists() {
         std::fs::remove_dir_all(&partial).with_context(|| format!("cannot clear {}", partial.display()))?;
@@ -656,19 +670,27 @@ pub fn filter_cell(base: &Path, filter: &tasks::action_filter::FilterSpec, out: 
             [CONFIG, METRICS, MODEL, EVAL].into_iter().filter(|f| partial.join(f).exists()).collect();
         crate::manifest::record(&partial, &written)?;
         if tasks::registry::info(&cfg.task.name)?.deploy.is_some() {
-            let summary = crate::deploy::evaluate(&loaded.policy, &cfg.task, &cfg.deploy, cfg.seed, cfg.eval_episodes)?;
-            crate::run::write_atomic(&partial.join(DEPLOY), serde_json::to_string_pretty(&summary)?.as_bytes())?;
-            crate::manifest::add(&partial, &[DEPLOY])?;
+            deploy_into(&partial, &loaded.policy, &cfg)?;
         }
         if out.exists() {
             std::fs::remove_dir_all(out).with_context(|| format!("cannot clear {}", out.display()))?;
         }
         std::fs::rename(&partial, out).with_context(|| format!("cannot move {} into place", partial.display()))
     })();
-    if result.is_err() {
-        let _ = std::fs::remove_dir_all(&partial);
+    match &result {
+        Err(_) => drop(std::fs::remove_dir_all(&partial)),
+        // Whoever takes the lock next finds the cell complete, so the file can go.
+        Ok(()) => drop(std::fs::remove_file(&lock_path)),
     }
     result
+}
+
+/// Robot cells are deployed on the held-out dynamics too, for the report's deployment table:
+/// `deploy.json` in `dir`, added to its manifest.
+fn deploy_into(dir: &Path, policy: &crate::Policy, cfg: &TrainConfig) -> Result<()> {
+    let summary = crate::deploy::evaluate(policy, &cfg.task, &cfg.deploy, cfg.seed, cfg.eval_episodes)?;
+    crate::run::write_atomic(&dir.join(crate::run::DEPLOY), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    crate::manifest::add(dir, &[crate::run::DEPLOY])
 }
 
 /// Delete what killed sweeps left for processes that no longer run: the `s<seed>.config-<pid>.toml`
@@ -862,15 +884,8 @@ fn train_locked(cfg: &TrainConfig, final_dir: &Path, partial: &Path) -> Result<(
             crate::run::train(cfg, &partial, false)?;
         }
     }
-    // Robot cells are deployed on the held-out dynamics too, for the report's deployment table.
     if tasks::registry::info(&cfg.task.name)?.deploy.is_some() {
-        let loaded = crate::run::load(&partial)?;
-        let summary = crate::deploy::evaluate(&loaded.policy, &cfg.task, &cfg.deploy, cfg.seed, cfg.eval_episodes)?;
-        crate::run::write_atomic(
-            &partial.join(crate::run::DEPLOY),
-            serde_json::to_string_pretty(&summary)?.as_bytes(),
-        )?;
-        crate::manifest::add(&partial, &[crate::run::DEPLOY])?;
+        deploy_into(&partial, &crate::run::load(&partial)?.policy, cfg)?;
     }
     if final_dir.exists() && !is_complete(final_dir) {
         std::fs::remove_dir_all(final_dir)?;

@@ -382,7 +382,9 @@ pub fn export(dir: &std::path::Path, out: &std::path::Path, check: usize) -> Res
         // The ONNX graph is the policy alone; a filter's state would have to be an input and
         // an output of every call, which a deployment stack rarely threads through.
         bail!(
-            "{} was trained with task.action_filter = {filter}: the exported policy would miss the filter it learnt              with. Export refuses it; filter the actions on the robot with the same coefficients              (tasks::action_filter::FilterSpec::coefficients), or export a run trained without a filter",
+            "{} was trained with task.action_filter = {filter}: the exported policy would miss the filter it learnt \
+             with. Export refuses it; filter the actions on the robot with the same coefficients \
+             (tasks::action_filter::FilterSpec::coefficients), or export a run trained without a filter",
             dir.display()
         );
     }

@@ -123,6 +123,7 @@ pub struct FilterRow {
 /// The filter rows among `cells`, one per task and row, from their configs.
 fn filter_rows(cells: &[CellResult]) -> Vec<FilterRow> {
     let mut rows: Vec<FilterRow> = Vec::new();
+    let mut control_dt = std::collections::BTreeMap::new();
     for c in cells {
         if rows.iter().any(|r| r.task == c.task && r.method == c.method) {
             continue;
@@ -131,7 +132,10 @@ fn filter_rows(cells: &[CellResult]) -> Vec<FilterRow> {
         let Ok(cfg) = crate::TrainConfig::from_toml(&text, run::CONFIG) else { continue };
         let Some(value) = cfg.task.options.get(tasks::action_filter::OPTION) else { continue };
         let Ok(spec) = value.clone().try_into::<tasks::action_filter::FilterSpec>() else { continue };
-        let Ok(dt) = tasks::make(&c.task).map(|t| t.spec().control_dt) else { continue };
+        // A task is built once for its control period (a MuJoCo task loads its model).
+        let dt =
+            *control_dt.entry(c.task.clone()).or_insert_with(|| tasks::make(&c.task).map(|t| t.spec().control_dt).ok());
+        let Some(dt) = dt else { continue };
         let Ok(delay) = spec.group_delay_s(dt) else { continue };
         rows.push(FilterRow {
             task: c.task.clone(),

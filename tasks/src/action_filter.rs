@@ -260,7 +260,7 @@ impl Task for Filtered {
     }
     fn simulate(&mut self, action: &[f32]) {
         self.filter(action);
-        self.inner.simulate(&self.applied.clone())
+        self.inner.simulate(&self.applied)
     }
     fn physics(&self) -> Option<&mujoco_env::Physics> {
         self.inner.physics()
