@@ -79,6 +79,13 @@ impl FrontPoint {
     }
 }
 
+/// The front a report row's points belong to: its method without the grid point, or a filter
+/// row's family (`vanilla+ema` for `vanilla+ema(0.2)`); see [`FrontPoint::of_row`].
+pub fn family(variant: &str) -> String {
+    let method = split_variant(variant).0;
+    filter_strength(method).map_or_else(|| method.to_string(), |(family, _, _)| family)
+}
+
 /// A filter row's family and strength (see [`FrontPoint::of_row`]), or `None` for other rows.
 fn filter_strength(method: &str) -> Option<(String, &'static str, String)> {
     let (base, filter) = method.split_once('+')?;

@@ -6,7 +6,6 @@
 //! PNG text is rasterised with DejaVu Sans read at run time; without that file only the SVGs
 //! are written (their text is rendered by the viewer) and a warning is printed once.
 
-use crate::bench::split_variant;
 use crate::report::{CellResult, Report, Row, Stat};
 use crate::smoothness::Convention;
 use anyhow::{Context, Result, bail};
@@ -50,8 +49,16 @@ const PALETTE: [RGBColor; 12] = [
 pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Vec<PathBuf>> {
     let out = dir.join("plots");
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let theme =
-        Theme::new(report.rows.iter().map(|r| r.method.as_str()).chain(cells.iter().map(|c| c.method.as_str())));
+    // Fronts are coloured by their family (a filter's rows share one colour).
+    let families: Vec<String> = report.rows.iter().map(|r| crate::pareto::family(&r.method)).collect();
+    let theme = Theme::new(
+        report
+            .rows
+            .iter()
+            .map(|r| r.method.as_str())
+            .chain(cells.iter().map(|c| c.method.as_str()))
+            .chain(families.iter().map(String::as_str)),
+    );
     let png = font_registered();
     let mut tasks: Vec<&str> =
         report.rows.iter().map(|r| r.task.as_str()).chain(cells.iter().map(|c| c.task.as_str())).collect();
@@ -490,14 +497,14 @@ where
     DB::ErrorType: 'static,
 {
     let title = format!("{task}: the smoothness–return trade-off (points: settings, mean ± 1 sd over seeds)");
-    let mut methods: Vec<&str> = rows.iter().map(|r| split_variant(&r.method).0).collect();
-    methods.dedup();
-    let mut legend = legend_of(methods.into_iter(), theme);
+    let mut families: Vec<String> = rows.iter().map(|r| crate::pareto::family(&r.method)).collect();
+    families.dedup();
+    let mut legend = legend_of(families.iter().map(String::as_str), theme);
     legend.push(("front over all methods".into(), BLACK));
     let area = frame(root, &title, &legend, theme)?;
     let mut chart = return_vs_sm_chart(&area, rows, theme)?;
     for r in rows {
-        let colour = theme.colour(split_variant(&r.method).0);
+        let colour = theme.colour(&crate::pareto::family(&r.method));
         error_bars(&mut chart, (r.sm.mean, r.ret.mean), (r.sm.sd, r.ret.sd), colour)?;
     }
     for f in fronts {
@@ -506,7 +513,7 @@ where
         chart.draw_series([PathElement::new(line, style)])?;
     }
     for r in rows {
-        let point = Circle::new((r.sm.mean, r.ret.mean), 5, theme.colour(split_variant(&r.method).0).filled());
+        let point = Circle::new((r.sm.mean, r.ret.mean), 5, theme.colour(&crate::pareto::family(&r.method)).filled());
         chart.draw_series([point])?;
     }
     if let Some(all) = fronts.iter().find(|f| f.method == "all") {

@@ -359,11 +359,6 @@ fn digits_for(values: impl Iterator<Item = f64>) -> usize {
     if max == 0.0 { 3 } else { (3 - max.log10().floor() as i64).clamp(0, 8) as usize }
 }
 
-/// The front a row's points belong to: its method, or a filter's family ([`crate::pareto::FrontPoint::of_row`]).
-fn front_family(variant: &str) -> String {
-    crate::pareto::FrontPoint::of_row(variant, (0.0, 0.0), (0.0, 0.0)).method
-}
-
 impl Report {
     /// Per task with deployments: each method's return and Sm under `eval` and under `deploy`
     /// (held-out dynamics), and how much rougher its actions get there.
@@ -439,7 +434,8 @@ impl Report {
                 "\n### {task}: each method's front\n\n| method | points on its front | of its grid points | return lost per 10 % smoother |\n|---|---|---|---|\n"
             );
             for f in of_task.iter().filter(|f| f.method != "all") {
-                let grid = self.rows.iter().filter(|r| r.task == task && front_family(&r.method) == f.method).count();
+                let grid =
+                    self.rows.iter().filter(|r| r.task == task && crate::pareto::family(&r.method) == f.method).count();
                 let lost = f.return_lost_per_10pct_smoother.map_or("–".to_string(), |v| format!("{v:.dr$}"));
                 let _ = writeln!(md, "| {} | {} | {grid} | {lost} |", f.method, f.points.len());
             }
