@@ -91,6 +91,30 @@ pub fn read_verified_text(dir: &Path, name: &str) -> Result<String> {
     String::from_utf8(read_verified(dir, name)?).with_context(|| format!("{} is not text", dir.join(name).display()))
 }
 
+/// [`read_verified_text`], or where a results folder in git keeps only `name.gz` (the metrics,
+/// see [`MAY_BE_LEFT_OUT`]), its decompressed content, checked against `name`'s entry.
+pub fn read_verified_text_or_gzipped(dir: &Path, name: &str) -> Result<String> {
+    if dir.join(name).exists() || !MAY_BE_LEFT_OUT.contains(&name) {
+        return read_verified_text(dir, name);
+    }
+    let gz = dir.join(format!("{name}.gz"));
+    let file = std::fs::File::open(&gz).with_context(|| format!("cannot read {} or {}", name, gz.display()))?;
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(file), &mut bytes)
+        .with_context(|| format!("{} does not decompress", gz.display()))?;
+    if let Some(want) = read(dir)?.as_ref().and_then(|m| m.files.get(name))
+        && sha256_hex(&bytes) != *want
+    {
+        bail!(
+            "{} does not match the sha256 of {name} in {}: the file is damaged. {}",
+            gz.display(),
+            dir.join(MANIFEST).display(),
+            REMEDY
+        );
+    }
+    String::from_utf8(bytes).with_context(|| format!("{} is not text", gz.display()))
+}
+
 /// Whether the manifest of `dir` lists `name`.
 pub fn lists(dir: &Path, name: &str) -> Result<bool> {
     Ok(read(dir)?.is_some_and(|m| m.files.contains_key(name)))
@@ -216,11 +240,16 @@ mod tests {
         };
         std::fs::write(d.join("metrics.csv.gz"), gz(b"iteration\n1\n")).unwrap();
         assert_eq!(check(d, &[]), Status::Verified);
+        assert_eq!(read_verified_text_or_gzipped(d, files::METRICS).unwrap(), "iteration\n1\n");
         std::fs::write(d.join("metrics.csv.gz"), gz(b"iteration\n2\n")).unwrap();
         assert!(matches!(&check(d, &[]), Status::Damaged(f) if f[0].0 == "metrics.csv"));
+        let err = read_verified_text_or_gzipped(d, files::METRICS).unwrap_err().to_string();
+        assert!(err.contains("metrics.csv.gz does not match the sha256 of metrics.csv"), "{err}");
         std::fs::write(d.join("metrics.csv.gz"), b"garbage").unwrap();
         assert!(matches!(&check(d, &[]), Status::Damaged(f) if f[0].0 == "metrics.csv.gz"));
+        assert!(format!("{:#}", read_verified_text_or_gzipped(d, files::METRICS).unwrap_err()).contains("decompress"));
         std::fs::remove_file(d.join("metrics.csv.gz")).unwrap();
+        assert!(read_verified_text_or_gzipped(d, files::METRICS).unwrap_err().to_string().contains("cannot read"));
 
         // One flipped byte, a deleted evaluation, a required file never recorded.
         std::fs::write(d.join(files::CONFIG), "seed = 2\n").unwrap();

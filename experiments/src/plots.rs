@@ -341,25 +341,11 @@ struct Curve {
     points: Vec<(f64, f64, f64, f64)>,
 }
 
-/// `iteration → (timesteps, ep_return_mean)` from a `metrics.csv`, skipping rows without a
+/// `iteration → (timesteps, ep_return_mean)` from a cell's metrics, skipping rows without a
 /// finite return.
-fn read_metrics(path: &Path) -> Result<BTreeMap<i64, (f64, f64)>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').map(str::trim).collect();
-    let column = |name: &str| header.iter().position(|h| *h == name);
-    let (Some(it), Some(ts), Some(ret)) = (column("iteration"), column("timesteps"), column("ep_return_mean")) else {
-        bail!("{}: the header lacks iteration, timesteps or ep_return_mean", path.display());
-    };
-    let mut rows = BTreeMap::new();
-    for line in lines {
-        let cells: Vec<&str> = line.split(',').collect();
-        let value = |j: usize| cells.get(j).and_then(|c| c.trim().parse::<f64>().ok()).filter(|v| v.is_finite());
-        if let (Some(i), Some(t), Some(r)) = (value(it), value(ts), value(ret)) {
-            rows.insert(i as i64, (t, r));
-        }
-    }
-    Ok(rows)
+fn read_metrics(dir: &Path) -> Result<BTreeMap<i64, (f64, f64)>> {
+    let rows = crate::report::metric_columns(dir, &["timesteps", "ep_return_mean"])?;
+    Ok(rows.into_iter().map(|(i, v)| (i, (v[0], v[1]))).collect())
 }
 
 /// Per method (in report order), its seeds' curves aligned by iteration.
@@ -370,7 +356,7 @@ fn training_curves(task: &str, cells: &[CellResult]) -> Vec<Curve> {
             let mut at: BTreeMap<i64, Vec<(f64, f64)>> = BTreeMap::new();
             let mut seeds = 0;
             for c in cs {
-                match read_metrics(&c.dir.join(crate::run::METRICS)) {
+                match read_metrics(&c.dir) {
                     Ok(rows) => {
                         seeds += 1;
                         rows.into_iter().for_each(|(i, p)| at.entry(i).or_default().push(p));
@@ -938,6 +924,14 @@ mod tests {
         assert_eq!((t, mean, lo, hi), (2048.0, -965.0, -970.0, -960.0));
         let refs: Vec<&CellResult> = cells.iter().collect();
         assert_eq!(representative(&refs).map(|c| c.seed), Some(0));
+        // A committed cell keeps only metrics.csv.gz: the same rows come back from it.
+        let gz_dir = tmp.path().join("committed");
+        std::fs::create_dir_all(&gz_dir).unwrap();
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+        std::io::Write::write_all(&mut gz, metrics(0.0).as_bytes()).unwrap();
+        std::fs::write(gz_dir.join(format!("{}.gz", crate::run::METRICS)), gz.finish().unwrap()).unwrap();
+        assert_eq!(read_metrics(&gz_dir).unwrap(), read_metrics(&cells[0].dir).unwrap());
+        assert_eq!(read_metrics(&gz_dir).unwrap().len(), 19);
     }
 
     #[test]

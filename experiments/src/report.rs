@@ -66,6 +66,13 @@ pub struct Row {
     pub deploy_sm: Option<Stat>,
     pub nominal_ret: Option<Stat>,
     pub nominal_sm: Option<Stat>,
+    /// The task's own metrics (falls, tracking errors, ...) as `(sim, deploy)` over the deployed
+    /// seeds, for each metric that every one of them reports on both dynamics.
+    pub deploy_metrics: BTreeMap<String, (Stat, Stat)>,
+    /// Environment steps per second and wall minutes of training, over the seeds whose metrics
+    /// say so (rows evaluated through a filter reuse their base cells' training and have none).
+    pub steps_per_s: Option<Stat>,
+    pub train_minutes: Option<Stat>,
 }
 
 impl Row {
@@ -148,6 +155,54 @@ fn filter_rows(cells: &[CellResult]) -> Vec<FilterRow> {
     rows
 }
 
+/// What training a cell took, from its metrics.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct TrainingCost {
+    /// Environment steps at the last iteration.
+    pub steps: f64,
+    /// The iterations' wall time: each one's steps over its steps per second.
+    pub seconds: f64,
+}
+
+/// The named columns of a cell's `metrics.csv` (or the `metrics.csv.gz` git keeps), per
+/// iteration; a row lacking a finite value in one of them is skipped, and where a resumed run
+/// wrote an iteration twice the last row wins.
+pub(crate) fn metric_columns(dir: &Path, names: &[&str]) -> Result<BTreeMap<i64, Vec<f64>>> {
+    let text = crate::manifest::read_verified_text_or_gzipped(dir, run::METRICS)?;
+    let path = dir.join(run::METRICS);
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').map(str::trim).collect();
+    let column = |name: &str| {
+        header.iter().position(|h| *h == name).with_context(|| format!("{}: the header lacks {name}", path.display()))
+    };
+    let iteration = column("iteration")?;
+    let wanted: Vec<usize> = names.iter().map(|n| column(n)).collect::<Result<_>>()?;
+    let mut rows = BTreeMap::new();
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let value = |j: usize| cells.get(j).and_then(|c| c.trim().parse::<f64>().ok()).filter(|v| v.is_finite());
+        let values: Option<Vec<f64>> = wanted.iter().map(|&j| value(j)).collect();
+        if let (Some(i), Some(values)) = (value(iteration), values) {
+            rows.insert(i as i64, values);
+        }
+    }
+    Ok(rows)
+}
+
+/// A cell's [`TrainingCost`], or `None` where its metrics lack the columns (or the file).
+pub fn training_cost(dir: &Path) -> Option<TrainingCost> {
+    let rows = metric_columns(dir, &["timesteps", "fps"]).ok()?;
+    let (mut steps, mut seconds) = (0.0, 0.0);
+    for v in rows.values() {
+        let (timesteps, fps) = (v[0], v[1]);
+        if fps > 0.0 {
+            seconds += (timesteps - steps) / fps;
+        }
+        steps = timesteps;
+    }
+    (seconds > 0.0).then_some(TrainingCost { steps, seconds })
+}
+
 /// A finished cell read back.
 pub struct CellResult {
     pub task: String,
@@ -157,6 +212,8 @@ pub struct CellResult {
     pub eval: EvalSummary,
     /// `workbench deploy`'s summary, where the cell has one (`deploy.json`).
     pub deploy: Option<DeploySummary>,
+    /// From its metrics, where they have the columns.
+    pub cost: Option<TrainingCost>,
 }
 
 /// Every finished cell under `dir/cells/<task>/<method>/s<seed>`.
@@ -201,6 +258,7 @@ pub fn collect(dir: &Path) -> Result<(Vec<CellResult>, Vec<String>)> {
                 let eval: EvalSummary =
                     read_result(&cell_dir, run::EVAL)?.with_context(|| format!("{label}: eval.json is missing"))?;
                 let deploy = read_result(&cell_dir, run::DEPLOY)?;
+                let cost = training_cost(&cell_dir);
                 found.push(CellResult {
                     task: file_name(&task_dir),
                     method: file_name(&method_dir),
@@ -208,6 +266,7 @@ pub fn collect(dir: &Path) -> Result<(Vec<CellResult>, Vec<String>)> {
                     dir: cell_dir,
                     eval,
                     deploy,
+                    cost,
                 });
             }
         }
@@ -245,7 +304,28 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
             let deploy_stat = |f: &dyn Fn(&DeploySummary) -> f64| {
                 (!deployed.is_empty()).then(|| Stat::of(&deployed.iter().map(|d| f(d)).collect::<Vec<_>>(), 2000))
             };
+            let deploy_metrics = deployed
+                .first()
+                .map(|d| d.held_out.task_metrics.keys())
+                .into_iter()
+                .flatten()
+                .filter_map(|key| {
+                    let values: Option<Vec<(f64, f64)>> = deployed
+                        .iter()
+                        .map(|d| Some((*d.nominal.task_metrics.get(key)?, *d.held_out.task_metrics.get(key)?)))
+                        .collect();
+                    let (sim, deploy): (Vec<f64>, Vec<f64>) = values?.into_iter().unzip();
+                    Some((key.clone(), (Stat::of(&sim, 2000), Stat::of(&deploy, 2000))))
+                })
+                .collect();
+            let costs: Vec<TrainingCost> = cs.iter().filter_map(|c| c.cost).collect();
+            let cost_stat = |f: &dyn Fn(&TrainingCost) -> f64| {
+                (!costs.is_empty()).then(|| Stat::of(&costs.iter().map(f).collect::<Vec<_>>(), 2000))
+            };
             Row {
+                deploy_metrics,
+                steps_per_s: cost_stat(&|c| c.steps / c.seconds),
+                train_minutes: cost_stat(&|c| c.seconds / 60.0),
                 deploy_ret: deploy_stat(&|d| d.held_out.return_mean),
                 deploy_sm: deploy_stat(&|d| d.held_out.sm(convention).0),
                 nominal_ret: deploy_stat(&|d| d.nominal.return_mean),
@@ -375,7 +455,7 @@ impl Report {
                 md,
                 "\n## {task}: deployment on held-out dynamics\n\n`workbench deploy` (latency, motor speed limit, stronger sensor noise, friction and mass beyond training, a push), against the same seeds and trajectory length on the training dynamics (*sim*): Sm on the paper's scale grows with length, so a deployment (6 s on the Go1, one 10 s episode on the hand) is compared only with the same length. Mean ± sd over the seeds deployed.\n\n| method | seeds | sim return | deploy return | sim Sm | deploy Sm | deploy Sm / sim Sm |\n|---|---|---|---|---|---|---|\n"
             );
-            for r in rows {
+            for r in &rows {
                 let (Some(dret), Some(dsm), Some(nret), Some(nsm)) =
                     (&r.deploy_ret, &r.deploy_sm, &r.nominal_ret, &r.nominal_sm)
                 else {
@@ -394,6 +474,63 @@ impl Report {
                     dsm.mean / nsm.mean
                 );
             }
+            md += &Self::deploy_metrics_markdown(&rows);
+        }
+        md
+    }
+
+    /// The task's own metrics of deployed rows, as sim → deploy.
+    fn deploy_metrics_markdown(rows: &[&Row]) -> String {
+        let mut keys: Vec<&String> = rows.iter().flat_map(|r| r.deploy_metrics.keys()).collect();
+        keys.sort();
+        keys.dedup();
+        if keys.is_empty() {
+            return String::new();
+        }
+        let mut md =
+            String::from("\nThe task's own metrics, sim → deploy (mean over the seeds deployed):\n\n| method |");
+        for k in &keys {
+            let _ = write!(md, " {k} |");
+        }
+        md += "\n|---|";
+        md += &"---|".repeat(keys.len());
+        md += "\n";
+        for r in rows {
+            let _ = write!(md, "| {} |", r.method);
+            for k in &keys {
+                let text = r.deploy_metrics.get(*k).map_or("–".to_string(), |(sim, deploy)| {
+                    let d = digits_for([sim.mean, deploy.mean].into_iter()).saturating_sub(1).max(1);
+                    format!("{:.d$} → {:.d$}", sim.mean, deploy.mean)
+                });
+                let _ = write!(md, " {text} |");
+            }
+            md += "\n";
+        }
+        md
+    }
+
+    /// Each trained row's environment steps per second and training wall time.
+    fn cost_markdown(&self) -> String {
+        let evaluated_through_filter =
+            |r: &Row| self.filters.iter().any(|f| f.task == r.task && f.method == r.method && !f.trained);
+        let rows: Vec<&Row> =
+            self.rows.iter().filter(|r| r.steps_per_s.is_some() && !evaluated_through_filter(r)).collect();
+        if rows.is_empty() {
+            return String::new();
+        }
+        let mut md = String::from(
+            "\n## Training cost\n\nEnvironment steps per second and wall minutes of each cell's training (its \
+             iterations, not its evaluation), from its metrics; mean ± sd over the seeds. Each was measured while the \
+             cell trained, on whichever machine and beside whatever load ran it, so compare rows that ran together.\n\n\
+             | task | method | seeds | env steps/s | training (min) |\n|---|---|---|---|---|\n",
+        );
+        for r in rows {
+            let (Some(fps), Some(minutes)) = (&r.steps_per_s, &r.train_minutes) else { continue };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.0} ± {:.0} | {:.1} ± {:.1} |",
+                r.task, r.method, fps.n, fps.mean, fps.sd, minutes.mean, minutes.sd
+            );
         }
         md
     }
@@ -533,6 +670,7 @@ impl Report {
                 h.method, h.smoothness_improvement_pct, h.worst_return_degradation_pct, h.worst_task
             );
         }
+        md += &self.cost_markdown();
         if !self.missing_cells.is_empty() {
             let _ = write!(md, "\nUnfinished cells (not in the table): {}\n", self.missing_cells.join(", "));
         }
@@ -612,7 +750,7 @@ pub(crate) fn fake_cell(task: &str, method: &str, seed: u64, ret: f64, sm: f64, 
         saturation: 0.0,
         task_metrics: Default::default(),
     };
-    CellResult { task: task.into(), method: method.into(), seed, dir, eval, deploy: None }
+    CellResult { task: task.into(), method: method.into(), seed, dir, eval, deploy: None, cost: None }
 }
 
 #[cfg(test)]
@@ -684,8 +822,11 @@ mod tests {
         let deployed = |c: CellResult, ret: f64, sm: f64| {
             let mut held_out = c.eval.clone();
             (held_out.return_mean, held_out.sm_mean) = (ret, sm);
+            held_out.task_metrics = [("fall".to_string(), 0.5 + c.seed as f64 / 10.0)].into();
             let mut nominal = c.eval.clone();
             (nominal.return_mean, nominal.sm_mean) = (c.eval.return_mean - 1.0, c.eval.sm_mean / 2.0);
+            // Only nominal has vx_error, so it has no sim → deploy column.
+            nominal.task_metrics = [("fall".to_string(), 0.1), ("vx_error".to_string(), 0.2)].into();
             CellResult { deploy: Some(crate::deploy::DeploySummary { held_out, nominal }), ..c }
         };
         let cells = vec![
@@ -705,9 +846,44 @@ mod tests {
         );
         let section = md.split("deployment on held-out dynamics").nth(1).unwrap().split("## Against").next().unwrap();
         assert!(!section.contains("lipsnet_l2c2"), "undeployed rows stay out of that table: {section}");
+        assert!(section.contains("| method | fall |\n|---|---|\n| vanilla | 0.100 → 0.550 |\n"), "{section}");
+        assert!(!section.contains("vx_error"), "{section}");
         let tmp = tempfile::tempdir().unwrap();
         let written = crate::plots::write_all(tmp.path(), &r, &[]).unwrap();
         assert!(written.iter().any(|p| p.ends_with("deploy_velocity.svg")), "{written:?}");
+    }
+
+    #[test]
+    fn training_cost_sums_each_iterations_steps_over_its_rate() {
+        let tmp = tempfile::tempdir().unwrap();
+        // 1000 steps at 500/s, 1000 at 250/s; iteration 2 was written twice by a resume, and
+        // the last row of it wins; the NaN row is skipped.
+        let metrics = "iteration,timesteps,fps\n1,1000,500\n2,2000,100\n2,2000,250\n3,nan,1\n";
+        std::fs::write(tmp.path().join(run::METRICS), metrics).unwrap();
+        let cost = training_cost(tmp.path()).unwrap();
+        assert_eq!(cost, TrainingCost { steps: 2000.0, seconds: 6.0 });
+        let no_fps = tempfile::tempdir().unwrap();
+        std::fs::write(no_fps.path().join(run::METRICS), "iteration,timesteps\n1,1000\n").unwrap();
+        assert_eq!(training_cost(no_fps.path()), None);
+        let err = metric_columns(no_fps.path(), &["fps"]).unwrap_err().to_string();
+        assert!(err.contains("the header lacks fps"), "{err}");
+
+        let with_cost =
+            |c: CellResult, steps: f64, seconds: f64| CellResult { cost: Some(TrainingCost { steps, seconds }), ..c };
+        let cells = vec![
+            with_cost(result("velocity", "vanilla", 0, 10.0, 2.0), 6000.0, 60.0),
+            with_cost(result("velocity", "vanilla", 1, 12.0, 2.0), 6000.0, 120.0),
+            result("velocity", "caps", 0, 11.0, 1.0),
+        ];
+        let r = build(&cells, vec![], &[], Convention::Paper);
+        let vanilla = r.rows.iter().find(|r| r.method == "vanilla").unwrap();
+        assert_eq!(vanilla.steps_per_s.as_ref().map(|s| s.mean), Some(75.0));
+        let md = r.markdown();
+        assert!(
+            md.contains("## Training cost") && md.contains("| velocity | vanilla | 2 | 75 ± 25 | 1.5 ± 0.5 |"),
+            "{md}"
+        );
+        assert!(!md.split("## Training cost").nth(1).unwrap().contains("caps"), "{md}");
     }
 
     #[test]
