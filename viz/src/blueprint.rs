@@ -242,7 +242,11 @@ fn episode_tab(ep: &EpisodeContents) -> Node {
         .filter(|r| r.end <= ep.spectra)
         .map(|r| {
             let paths = r.clone().map(|j| format!("{eval}/spectrum/dim_{j}")).collect();
-            spectrum_plot(format!("|FFT| of {} vs frequency (Hz)", label(r)), format!("{eval}/spectrum"), paths)
+            spectrum_plot(
+                format!("|FFT| of {} vs frequency (Hz), 0 Hz (the mean) left out", label(r)),
+                format!("{eval}/spectrum"),
+                paths,
+            )
         })
         .collect();
     let reward = ep.reward.map(|b| {

@@ -11,9 +11,12 @@
 //!   (`step · control_dt` seconds). Actions are in the task's own units; each dim's static
 //!   `SeriesLines` is named after its actuator (or `dim <j>`).
 //! - `eval/episode_<k>/spectrum/dim_<j>`: static `BarChart` of the action spectrum as given
-//!   (`EpisodeLog::spectra`), its abscissa the bin frequencies in Hz and its bar widths the bin
-//!   spacing in Hz (so bars tile the axis instead of rerun's default 1-unit width); an action
-//!   dim's bars have its line's colour.
+//!   (`EpisodeLog::spectra`) from its first non-zero frequency on, its abscissa the bin
+//!   frequencies in Hz and its bar widths the bin spacing in Hz (so bars tile the axis instead of
+//!   rerun's default 1-unit width); an action dim's bars have its line's colour. The 0 Hz bin
+//!   is left out: it is the actions' mean times the length (about 2500 in a velocity episode),
+//!   which would set the scale and flatten the high frequencies that Sm measures, and Sm weighs
+//!   it by 0 Hz, so it adds nothing to Sm.
 //! - `world/episode_<k>/geom_<i>_<name>`: static shape in the geom's local frame, plus a
 //!   `Transform3D` per control step (`step`/`sim_time`) from `geom_xpos`/`geom_xmat`.
 //! - `world`: static `ViewCoordinates` (right-handed, Z up, as MuJoCo).
@@ -94,6 +97,11 @@ pub fn bin_widths(frequencies_hz: &[f64], steps: usize, control_dt: f64) -> Vec<
         _ => 1.0,
     };
     vec![spacing; frequencies_hz.len()]
+}
+
+/// The first bin the spectrum views show: the first of non-zero frequency (see the module doc).
+pub fn first_nonzero_bin(frequencies_hz: &[f64]) -> usize {
+    frequencies_hz.iter().position(|&f| f > 0.0).unwrap_or(frequencies_hz.len())
 }
 
 /// The names of `model`'s actuators, in actuator order (unnamed ones empty).
@@ -235,12 +243,13 @@ impl Recorder {
         }
 
         let widths = bin_widths(ep.frequencies_hz, ep.actions.len(), ep.control_dt);
+        let first = first_nonzero_bin(ep.frequencies_hz);
         for (j, amp) in ep.spectra.iter().enumerate() {
             self.rec.log_static(
                 format!("eval/episode_{k}/spectrum/dim_{j}"),
-                &BarChart::new(amp.as_slice())
-                    .with_abscissa(ep.frequencies_hz)
-                    .with_widths(widths.iter().map(|&w| w as f32))
+                &BarChart::new(&amp[first..])
+                    .with_abscissa(&ep.frequencies_hz[first..])
+                    .with_widths(widths[first..].iter().map(|&w| w as f32))
                     .with_color(dim_color(j, ep.spectra.len())),
             )?;
         }

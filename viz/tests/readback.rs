@@ -155,7 +155,7 @@ fn recording_reads_back_with_layout_archetypes_and_values() {
         ]
     );
     assert_eq!(views[2].name, "actions 0–1 vs sim_time (s)", "the x axis is named");
-    assert!(views[3].name.ends_with("vs frequency (Hz)"), "{}", views[3].name);
+    assert!(views[3].name.contains("vs frequency (Hz), 0 Hz (the mean) left out"), "{}", views[3].name);
     // The 3D eye looks at the first solid geom (the floor plane is not the robot), from close by.
     let eye = format!("{}/EyeControls3D", views[0].path);
     let target: Vec<rerun::components::Position3D> = latest(&blueprint, &eye, "EyeControls3D:look_target").unwrap();
@@ -250,19 +250,21 @@ fn recording_reads_back_with_layout_archetypes_and_values() {
         rows(&engine, "/eval/episode_0/reward", "Scalars:scalars", Some("step"));
     assert_eq!(reward.iter().map(|r| r[0].0.0).collect::<Vec<_>>(), fx.rewards);
 
+    // The bars start at the first non-zero frequency: the fixture's bin 0 is at 0 Hz.
+    assert_eq!(fx.freqs[0], 0.0);
     for (j, spectrum) in fx.spectra.iter().enumerate() {
         let e = format!("/eval/episode_0/spectrum/dim_{j}");
         let values: Vec<Vec<rerun::components::TensorData>> = rows(&engine, &e, "BarChart:values", None);
         assert_eq!(values.len(), 1, "one static bar chart");
-        assert_eq!(values[0][0].0.shape.to_vec(), [spectrum.len() as u64]);
-        assert_eq!(&tensor_f64(&values[0][0]), spectrum, "spectrum dim {j} is the input, bit for bit");
+        assert_eq!(values[0][0].0.shape.to_vec(), [spectrum.len() as u64 - 1]);
+        assert_eq!(tensor_f64(&values[0][0]), spectrum[1..], "spectrum dim {j} is the input past 0 Hz, bit for bit");
         let abscissa: Vec<Vec<rerun::components::TensorData>> = rows(&engine, &e, "BarChart:abscissa", None);
-        assert_eq!(tensor_f64(&abscissa[0][0]), fx.freqs);
+        assert_eq!(tensor_f64(&abscissa[0][0]), fx.freqs[1..]);
         // Each bar is one bin wide (not rerun's default of 1 Hz): the bins tile the axis.
         let widths: Vec<Vec<rerun::components::Length>> = rows(&engine, &e, "BarChart:widths", None);
         let spacing = (fx.freqs[1] - fx.freqs[0]) as f32;
         assert!((spacing - 100.0 / steps as f32).abs() < 1e-6);
-        assert_eq!(widths[0].iter().map(|w| w.0.0).collect::<Vec<_>>(), vec![spacing; fx.freqs.len()]);
+        assert_eq!(widths[0].iter().map(|w| w.0.0).collect::<Vec<_>>(), vec![spacing; fx.freqs.len() - 1]);
         // An action dim's bars have its line's colour.
         let bar: Vec<Vec<rerun::components::Color>> = rows(&engine, &e, "BarChart:color", None);
         let line: Vec<Vec<rerun::components::Color>> =

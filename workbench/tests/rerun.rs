@@ -109,18 +109,20 @@ fn ant_training_and_evaluation_recordings_hold_scalars_shapes_poses_actions_and_
         assert_eq!(num_rows(&engine, torso, "step"), steps, "a pose per control step");
     }
     // The logged spectrum is the spectrum of the logged actions, as the Sm computation takes it
-    // (the paper convention by default: |FFT| of the env-unit actions).
+    // (the paper convention by default: |FFT| of the env-unit actions), from the first non-zero
+    // bin: the 0 Hz bin, which would set the scale, is left out.
     let actions = scalars(&engine, "/eval/episode_0/actions/dim_3", "step");
     let logged: Vec<Vec<rerun::components::TensorData>> =
         rows(&engine, "/eval/episode_0/spectrum/dim_3", "BarChart:values", None);
     let expected = workbench::smoothness::fft_magnitudes(&actions);
-    assert_eq!(tensor_f64(&logged[0][0]), expected);
+    assert_eq!(tensor_f64(&logged[0][0]), expected[1..]);
     // Bars one bin wide (not rerun's default 1 Hz): the logged bins' spacing, which is about
     // 1 / (steps · control_dt) (the bins are labelled `linspace(0, rate/2, n)` as the reference
     // code does, so the spacing is n/(n-1) of that).
     let abscissa: Vec<Vec<rerun::components::TensorData>> =
         rows(&engine, "/eval/episode_0/spectrum/dim_3", "BarChart:abscissa", None);
     let freqs = tensor_f64(&abscissa[0][0]);
+    assert!(freqs[0] > 0.0, "the bars start past 0 Hz: {}", freqs[0]);
     let spacing = freqs[1] - freqs[0];
     let fft_spacing = 1.0 / (actions.len() as f64 * tasks::make("ant").unwrap().spec().control_dt);
     assert!((spacing / fft_spacing - 1.0).abs() < 0.01, "{spacing} vs {fft_spacing}");
