@@ -495,13 +495,21 @@ impl Report {
         md += "\n|---|";
         md += &"---|".repeat(keys.len());
         md += "\n";
+        // One precision per column, from its largest value.
+        let digits: Vec<usize> = keys
+            .iter()
+            .map(|k| {
+                let values = rows.iter().filter_map(|r| r.deploy_metrics.get(*k));
+                digits_for(values.flat_map(|(sim, deploy)| [sim.mean, deploy.mean])).saturating_sub(1).max(1)
+            })
+            .collect();
         for r in rows {
             let _ = write!(md, "| {} |", r.method);
-            for k in &keys {
-                let text = r.deploy_metrics.get(*k).map_or("–".to_string(), |(sim, deploy)| {
-                    let d = digits_for([sim.mean, deploy.mean].into_iter()).saturating_sub(1).max(1);
-                    format!("{:.d$} → {:.d$}", sim.mean, deploy.mean)
-                });
+            for (k, &d) in keys.iter().zip(&digits) {
+                let text = r
+                    .deploy_metrics
+                    .get(*k)
+                    .map_or("–".to_string(), |(sim, deploy)| format!("{:.d$} → {:.d$}", sim.mean, deploy.mean));
                 let _ = write!(md, " {text} |");
             }
             md += "\n";
