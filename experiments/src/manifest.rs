@@ -73,17 +73,23 @@ pub fn read_verified(dir: &Path, name: &str) -> Result<Vec<u8>> {
     let manifest = read(dir)?;
     let path = dir.join(name);
     let bytes = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    if let Some(want) = manifest.as_ref().and_then(|m| m.files.get(name))
-        && sha256_hex(&bytes) != *want
+    check_listed_hash(dir, manifest.as_ref(), name, &bytes, &path)?;
+    Ok(bytes)
+}
+
+/// `bytes` (read from `shown`) against the sha256 `manifest` lists for `name`, if it lists one.
+fn check_listed_hash(dir: &Path, manifest: Option<&Manifest>, name: &str, bytes: &[u8], shown: &Path) -> Result<()> {
+    if let Some(want) = manifest.and_then(|m| m.files.get(name))
+        && sha256_hex(bytes) != *want
     {
         bail!(
-            "{} does not match the sha256 in {} written with it: the file is damaged. {}",
-            path.display(),
+            "{} does not match the sha256 of {name} in {}: the file is damaged. {}",
+            shown.display(),
             dir.join(MANIFEST).display(),
             REMEDY
         );
     }
-    Ok(bytes)
+    Ok(())
 }
 
 /// [`read_verified`] as text.
@@ -102,16 +108,7 @@ pub fn read_verified_text_or_gzipped(dir: &Path, name: &str) -> Result<String> {
     let mut bytes = Vec::new();
     std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(file), &mut bytes)
         .with_context(|| format!("{} does not decompress", gz.display()))?;
-    if let Some(want) = read(dir)?.as_ref().and_then(|m| m.files.get(name))
-        && sha256_hex(&bytes) != *want
-    {
-        bail!(
-            "{} does not match the sha256 of {name} in {}: the file is damaged. {}",
-            gz.display(),
-            dir.join(MANIFEST).display(),
-            REMEDY
-        );
-    }
+    check_listed_hash(dir, read(dir)?.as_ref(), name, &bytes, &gz)?;
     String::from_utf8(bytes).with_context(|| format!("{} is not text", gz.display()))
 }
 
