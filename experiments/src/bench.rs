@@ -13,6 +13,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Mutex;
@@ -545,11 +546,15 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
     // Every cell of the first seed before any of the next: an unfinished sweep then has whole
     // seeds of the table.
     todo.sort_by_key(|c| c.seed);
-    let multi = if show_progress {
+    // Bars on a terminal; in a log or a Slurm output file, where bars are hidden, plain lines.
+    let plain = show_progress && !std::io::stderr().is_terminal();
+    let multi = if show_progress && !plain {
         MultiProgress::new()
     } else {
         MultiProgress::with_draw_target(indicatif::ProgressDrawTarget::hidden())
     };
+    let total_cells = done.len() + todo.len();
+    let started_cells = std::sync::atomic::AtomicUsize::new(done.len());
     let overall = multi.add(ProgressBar::new((done.len() + todo.len()) as u64));
     overall.set_style(
         ProgressStyle::with_template("sweep [{elapsed_precise}] {wide_bar} {pos}/{len} cells {msg}").expect("template"),
@@ -574,23 +579,39 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
                     line.set_prefix(cell.label());
                     line.set_message("training");
                     line.enable_steady_tick(Duration::from_millis(250));
-                    let result = run_cell(&exe, sweep, &cell, dir, cores_per_cell);
+                    let n = started_cells.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+                    let budget = sweep.cell_config(&cell).map_or(sweep.budget(&cell.task), |c| c.total_timesteps);
+                    let mut shown = CellProgress::new(budget as u64);
+                    if plain {
+                        eprintln!("[{n}/{total_cells}] {}: training {} steps", cell.label(), shown.total);
+                    }
+                    let result = run_cell(&exe, sweep, &cell, dir, cores_per_cell, &mut |steps| {
+                        let said = shown.observe(steps, Instant::now());
+                        line.set_message(shown.message());
+                        if plain && said {
+                            eprintln!("  {}: {}", cell.label(), shown.message());
+                        }
+                    });
                     let mut out = outcome.lock().expect("outcome");
-                    match result {
+                    let said = match result {
                         Ok(summary) => {
                             out.completed += 1;
-                            line.finish_with_message(summary);
+                            summary
                         }
                         Err(e) if e.is::<StorageStop>() || crate::files::StorageFault::of(&e).is_some() => {
                             stop.store(true, std::sync::atomic::Ordering::SeqCst);
-                            line.finish_with_message(format!("STOPPED: {e:#}"));
                             out.stopped.get_or_insert_with(|| format!("{}: {e:#}", cell.label()));
+                            format!("STOPPED: {e:#}")
                         }
                         Err(e) => {
-                            line.finish_with_message(format!("FAILED: {e:#}"));
                             out.failed.push((cell.clone(), format!("{e:#}")));
+                            format!("FAILED: {e:#}")
                         }
+                    };
+                    if plain {
+                        eprintln!("[{n}/{total_cells}] {}: {said}", cell.label());
                     }
+                    line.finish_with_message(said);
                     overall.inc(1);
                 }
             });
@@ -752,8 +773,92 @@ pub fn is_complete(cell_dir: &Path) -> bool {
     !matches!(cell_status(cell_dir), crate::manifest::Status::Damaged(_))
 }
 
-/// Train one cell in a child process; returns a one-line summary.
-fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path, cores: usize) -> Result<String> {
+/// How far a running cell has got, for its progress line: the steps its checkpointed
+/// iterations logged against its budget, with a remaining time from the rate seen so far (a
+/// resumed cell's earlier steps are not counted into the rate).
+#[derive(Debug, Clone)]
+pub struct CellProgress {
+    pub total: u64,
+    first: Option<(u64, Instant)>,
+    last: Option<(u64, Instant)>,
+    /// The last tenth of the budget a plain line was printed for.
+    said_tenth: Option<u64>,
+}
+
+impl CellProgress {
+    pub fn new(total: u64) -> Self {
+        Self { total: total.max(1), first: None, last: None, said_tenth: None }
+    }
+
+    /// Record `steps` seen at `now`; true when they passed into a new tenth of the budget (a
+    /// plain log gets a line then, not at every iteration).
+    pub fn observe(&mut self, steps: u64, now: Instant) -> bool {
+        self.first.get_or_insert((steps, now));
+        self.last = Some((steps, now));
+        let tenth = (steps.min(self.total) * 10 / self.total).min(10);
+        let new = self.said_tenth.is_none_or(|t| tenth > t);
+        if new {
+            self.said_tenth = Some(tenth);
+        }
+        new
+    }
+
+    /// Seconds left at the rate since the first observation, once there is one.
+    pub fn remaining_secs(&self) -> Option<f64> {
+        let ((s0, t0), (s1, t1)) = (self.first?, self.last?);
+        let rate = (s1.saturating_sub(s0)) as f64 / t1.duration_since(t0).as_secs_f64();
+        (rate.is_finite() && rate > 0.0).then(|| self.total.saturating_sub(s1) as f64 / rate)
+    }
+
+    /// `"1.23M/2.40M steps (51 %), 14 min left"`, or, past the budget, that it is evaluating.
+    pub fn message(&self) -> String {
+        let Some((steps, _)) = self.last else { return "training".into() };
+        if steps >= self.total {
+            return "evaluating (and deploying)".into();
+        }
+        let count = |n: u64| match self.total {
+            1_000_000.. => format!("{:.2}M", n as f64 / 1e6),
+            1_000.. => format!("{:.1}k", n as f64 / 1e3),
+            _ => n.to_string(),
+        };
+        let left = match self.remaining_secs() {
+            Some(s) if s >= 90.0 => format!(", {:.0} min left", s / 60.0),
+            Some(s) => format!(", {s:.0} s left"),
+            None => String::new(),
+        };
+        format!("{}/{} steps ({} %){left}", count(steps), count(self.total), steps * 100 / self.total)
+    }
+}
+
+/// The `timesteps` of the last complete row of a training run's `metrics.csv`: each row is
+/// written after its iteration, so this is how far the run has trained. `None` before the
+/// first row.
+pub fn steps_logged(metrics: &Path) -> Option<u64> {
+    use std::io::{BufRead, Read, Seek, SeekFrom};
+    let mut file = std::fs::File::open(metrics).ok()?;
+    let mut header = String::new();
+    std::io::BufReader::new(&file).read_line(&mut header).ok()?;
+    let column = header.trim_end().split(',').position(|h| h == "timesteps")?;
+    // The rows are a few hundred bytes; the tail holds the last complete one.
+    let len = file.metadata().ok()?.len();
+    file.seek(SeekFrom::Start(len.saturating_sub(16 * 1024))).ok()?;
+    let mut tail = String::new();
+    file.read_to_string(&mut tail).ok()?;
+    let complete = &tail[..tail.rfind('\n')?];
+    let row = complete.rsplit('\n').next()?;
+    row.split(',').nth(column)?.parse().ok()
+}
+
+/// Train one cell in a child process; returns a one-line summary. `on_steps` hears how far it
+/// has trained, every couple of seconds.
+fn run_cell(
+    exe: &Path,
+    sweep: &Sweep,
+    cell: &Cell,
+    dir: &Path,
+    cores: usize,
+    on_steps: &mut dyn FnMut(u64),
+) -> Result<String> {
     let cfg = sweep.cell_config(cell)?;
     let final_dir = cell.dir(dir);
     let parent = final_dir.parent().expect("cell dirs have a parent");
@@ -765,7 +870,8 @@ fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path, cores: usize) ->
     let log = logs.join(format!("{}__{}__s{}.log", cell.task, cell.variant(), cell.seed));
     let log_file = std::fs::File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
     let started = Instant::now();
-    let status = Command::new(exe)
+    let mut command = Command::new(exe);
+    command
         .arg("cell")
         .arg("--config")
         .arg(&config_path)
@@ -773,9 +879,23 @@ fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path, cores: usize) ->
         .arg(&final_dir)
         .env(tasks::vec_env::THREADS_ENV, cores.to_string())
         .stdout(log_file.try_clone()?)
-        .stderr(log_file)
-        .status()
-        .context("cannot start the cell process")?;
+        .stderr(log_file);
+    end_with_this_thread(&mut command);
+    let mut child = command.spawn().context("cannot start the cell process")?;
+    let metrics = final_dir.with_file_name(format!("s{}.partial", cell.seed)).join(crate::run::METRICS);
+    let mut last_read = None::<Instant>;
+    let status = loop {
+        if let Some(status) = child.try_wait().context("cannot wait for the cell process")? {
+            break status;
+        }
+        if last_read.is_none_or(|t| t.elapsed() >= Duration::from_secs(2)) {
+            last_read = Some(Instant::now());
+            if let Some(steps) = steps_logged(&metrics) {
+                on_steps(steps);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
     let _ = std::fs::remove_file(&config_path);
     if status.code() == Some(crate::files::STORAGE_EXIT) {
         let err = std::fs::read_to_string(&log).unwrap_or_default();
@@ -804,6 +924,27 @@ fn run_cell(exe: &Path, sweep: &Sweep, cell: &Cell, dir: &Path, cores: usize) ->
         crate::display::sig(summary.sm_mean, 4),
         started.elapsed().as_secs_f64()
     ))
+}
+
+/// A cell process ends (SIGTERM) when the `bench` thread that started it does: a killed sweep
+/// leaves no cell training on, holding its lock, beside the next sweep. Its checkpoint stays,
+/// and the next sweep resumes from it.
+fn end_with_this_thread(command: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    let parent = std::process::id() as libc::pid_t;
+    // SAFETY: prctl, getppid and _exit are async-signal-safe, as pre_exec requires.
+    unsafe {
+        command.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The sweep died before the prctl took hold.
+            if libc::getppid() != parent {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
 }
 
 /// The child side: train `cfg` into `<cell>.partial` beside `final_dir`, then rename it into
@@ -1145,6 +1286,44 @@ mod tests {
 
     fn err(text: &str) -> String {
         Sweep::from_file(sweep_file(text).path()).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn steps_logged_reads_the_last_complete_row() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("metrics.csv");
+        assert_eq!(steps_logged(&csv), None, "no file yet");
+        std::fs::write(&csv, "iteration,timesteps,fps\n").unwrap();
+        assert_eq!(steps_logged(&csv), None, "a header and no row");
+        let mut text = String::from("iteration,timesteps,fps\n");
+        for i in 1..=200u64 {
+            text.push_str(&format!("{i},{},{}.5\n", i * 3072, 600 + i));
+        }
+        // A row being written when the file was read is not counted.
+        text.push_str("201,6174");
+        std::fs::write(&csv, &text).unwrap();
+        assert_eq!(steps_logged(&csv), Some(200 * 3072));
+    }
+
+    #[test]
+    fn cell_progress_says_each_tenth_once_with_the_time_left() {
+        let mut p = CellProgress::new(100_000);
+        let t0 = Instant::now();
+        assert_eq!(p.message(), "training");
+        // A resumed cell: its first sight is at 30k steps, and the rate counts from there.
+        assert!(p.observe(30_000, t0), "the first sight is said");
+        assert!(!p.observe(35_000, t0 + Duration::from_secs(50)), "still in the same tenth");
+        assert_eq!(p.remaining_secs(), Some(650.0));
+        assert_eq!(p.message(), "35.0k/100.0k steps (35 %), 11 min left");
+        assert!(p.observe(41_000, t0 + Duration::from_secs(110)));
+        assert_eq!(p.remaining_secs(), Some(590.0));
+        assert!(!p.observe(41_000, t0 + Duration::from_secs(111)));
+        assert!(p.observe(102_400, t0 + Duration::from_secs(724)), "past the budget (whole rollouts)");
+        assert_eq!(p.message(), "evaluating (and deploying)");
+        let mut big = CellProgress::new(2_400_000);
+        big.observe(1_230_000, t0);
+        big.observe(1_330_000, t0 + Duration::from_secs(1));
+        assert_eq!(big.message(), "1.33M/2.40M steps (55 %), 11 s left");
     }
 
     #[test]

@@ -261,3 +261,57 @@ fn a_diverging_cell_fails_with_its_reason_the_others_finish_and_the_report_says_
     let md = std::fs::read_to_string(tmp.path().join("r/report.md")).unwrap();
     assert!(md.contains("vanilla@ppo.learning_rate=3.0/s0 (failed: iteration "), "{md}");
 }
+
+/// The processes whose command line names `path` (a test's own temporary folder).
+fn processes_naming(path: &Path) -> Vec<u32> {
+    let needle = path.to_string_lossy().into_owned();
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .is_ok_and(|c| String::from_utf8_lossy(&c).replace('\0', " ").contains(&needle))
+        })
+        .collect()
+}
+
+#[test]
+fn killing_bench_alone_ends_its_cell_and_a_logged_sweep_says_how_far_each_cell_is() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep.toml");
+    std::fs::write(&sweep, ONE_CELL).unwrap();
+    let out = tmp.path().join("out");
+    let partial = out.join("cells/pendulum/vanilla/s0.partial");
+    let mut child = bench(&sweep, &out).spawn().unwrap();
+    let start = Instant::now();
+    while !partial.join("checkpoint/state.json").exists() {
+        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint was written");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // Only `bench`, as `kill <pid>` or a closed terminal would: its cell process must follow.
+    child.kill().unwrap();
+    let _ = child.wait();
+    let cell = out.join("cells/pendulum/vanilla");
+    let start = Instant::now();
+    while !processes_naming(&cell).is_empty() {
+        assert!(start.elapsed() < Duration::from_secs(10), "the cell process trains on after its sweep was killed");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(!cell.join("s0").exists(), "the kill must land before the cell finishes");
+
+    // Run again with stderr to a pipe (a log, a Slurm output file): plain lines, no bars.
+    let run = bench(&sweep, &out).stderr(Stdio::piped()).output().unwrap();
+    let err = String::from_utf8(run.stderr).unwrap();
+    assert!(run.status.success(), "{err}");
+    assert!(err.contains("[1/1] pendulum vanilla s0: training 30720 steps\n"), "{err}");
+    assert!(err.lines().any(|l| l.starts_with("[1/1] pendulum vanilla s0: return ")), "{err}");
+    // Each progress line names the cell and a share that only grows.
+    let shares: Vec<u64> = err
+        .lines()
+        .filter_map(|l| l.strip_prefix("  pendulum vanilla s0: "))
+        .filter(|l| l.contains(" steps ("))
+        .map(|l| l.split(" steps (").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(shares.windows(2).all(|w| w[0] < w[1]), "{err}");
+    assert!(!err.contains('\r') && !err.contains("\u{1b}["), "terminal control codes in a log: {err}");
+}
