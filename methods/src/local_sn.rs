@@ -49,6 +49,21 @@ pub struct LocalSnConfig {
     /// says only "the output layer"; Takase et al. normalise the policy. Off by default; a
     /// hypothesis for the paper's Local SN numbers (see results/gymnasium/NOTES.md).
     pub critic: bool,
+    /// Orthogonal-init gain of the unnormalised output weight W. Default 0.01, SB3's gain for
+    /// the action head. W/σ does not depend on W's scale, but Adam's steps (≈ lr per entry) do
+    /// not shrink with it, so a small W turns W/σ further per step. A PyTorch build that
+    /// registers SN before SB3's init keeps `nn.Linear`'s default init instead (σ ≈ 0.8 on
+    /// Ant's 8×64 head); a hypothesis for the paper's Local SN numbers (results/gymnasium/NOTES.md).
+    /// Left out of a config file at its default, so earlier runs' configs read back the same.
+    #[serde(skip_serializing_if = "is_sb3_output_gain")]
+    pub output_gain: f64,
+}
+
+/// SB3's orthogonal-init gain for the action head (`ActorCriticPolicy._build`).
+const SB3_OUTPUT_GAIN: f64 = 0.01;
+
+fn is_sb3_output_gain(gain: &f64) -> bool {
+    *gain == SB3_OUTPUT_GAIN
 }
 
 impl Default for LocalSnConfig {
@@ -60,6 +75,7 @@ impl Default for LocalSnConfig {
             power_iterations: 1,
             warmup_iterations: 15,
             critic: false,
+            output_gain: SB3_OUTPUT_GAIN,
         }
     }
 }
@@ -113,7 +129,8 @@ fn random_unit(n: usize, rng: &mut Rng) -> Vec<f32> {
 }
 
 impl LocalSn {
-    /// SB3 init (hidden orthogonal gain √2, output gain 0.01, zero biases), then u, v =
+    /// SB3 init (hidden orthogonal gain √2, output gain `cfg.output_gain`, 0.01 by default;
+    /// zero biases), then u, v =
     /// normalize(N(0, I)) drawn from `rng` (PyTorch draws them at registration, §6.1).
     pub fn new(
         ps: &mut ParamStore,
@@ -123,7 +140,7 @@ impl LocalSn {
         cfg: &LocalSnConfig,
         rng: &mut Rng,
     ) -> Result<Self> {
-        let mlp = Mlp::new(ps, name, (in_dim, &cfg.hidden, out_dim), cfg.activation, 0.01, rng)?;
+        let mlp = Mlp::new(ps, name, (in_dim, &cfg.hidden, out_dim), cfg.activation, cfg.output_gain, rng)?;
         let out = mlp.output.out_dim();
         let inp = mlp.output.in_dim();
         let state = PowerState { u: random_unit(out, rng), v: random_unit(inp, rng) };
@@ -278,6 +295,22 @@ mod tests {
 
     fn batch(rng: &mut Rng, b: usize) -> Tensor {
         Tensor::from_vec(init::standard_normal(b * IN, rng), (b, IN), &Device::Cpu).unwrap()
+    }
+
+    #[test]
+    fn output_gain_sets_the_unnormalised_weights_scale_and_is_left_out_of_configs_at_its_default() {
+        let (sb3, _, _) = build(7, &LocalSnConfig::default());
+        let (torch, _, _) = build(7, &LocalSnConfig { output_gain: 1.0, ..LocalSnConfig::default() });
+        let sigma = |n: &LocalSn| largest_singular_value(n.mlp.output.weight.as_tensor());
+        assert!((sigma(&sb3) - 0.01).abs() < 1e-6 && (sigma(&torch) - 1.0).abs() < 1e-4);
+        // The same direction: W/σ, and so every action, is the same at the start.
+        let close = |a: &Tensor, b: &Tensor| flat(a).iter().zip(flat(b)).all(|(x, y)| (x - y).abs() < 1e-4);
+        assert!(close(&sb3.normalized_output_weight().unwrap(), &torch.normalized_output_weight().unwrap()));
+        let text = |c: &LocalSnConfig| toml::to_string(c).unwrap();
+        assert!(!text(&LocalSnConfig::default()).contains("output_gain"), "earlier configs would read back changed");
+        let gain1 = LocalSnConfig { output_gain: 1.0, ..LocalSnConfig::default() };
+        assert!(text(&gain1).contains("output_gain = 1.0"));
+        assert_eq!(toml::from_str::<LocalSnConfig>(&text(&gain1)).unwrap(), gain1);
     }
 
     #[test]

@@ -329,7 +329,10 @@ impl MethodParams {
         };
         match arch {
             Architecture::Mlp => {}
-            Architecture::LocalSn => positive("params.local_sn.delta", self.local_sn.delta)?,
+            Architecture::LocalSn => {
+                positive("params.local_sn.delta", self.local_sn.delta)?;
+                positive("params.local_sn.output_gain", self.local_sn.output_gain)?;
+            }
             Architecture::LiuLipschitz => {
                 positive("params.liu_lipschitz.initial_lipschitz", self.liu_lipschitz.initial_lipschitz)?;
                 if self.liu_lipschitz.lambda == 0.0 {
