@@ -341,13 +341,10 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
             }
         })
         .collect();
-    let vanilla: BTreeMap<String, (f64, Option<f64>)> = rows
-        .iter()
-        .filter(|r| r.method == "vanilla")
-        .map(|r| (r.task.clone(), (r.sm.mean, r.paper.map(|p| p.sm_mean))))
-        .collect();
-    for r in &mut rows {
-        if let Some((ours, theirs)) = vanilla.get(&r.task) {
+    let baselines: Vec<Option<usize>> = rows.iter().map(|r| vanilla_row(&rows, &r.task, &r.method)).collect();
+    let vanilla_sm: Vec<(f64, Option<f64>)> = rows.iter().map(|r| (r.sm.mean, r.paper.map(|p| p.sm_mean))).collect();
+    for (r, baseline) in rows.iter_mut().zip(baselines) {
+        if let Some((ours, theirs)) = baseline.map(|i| vanilla_sm[i]) {
             r.sm_ratio = Some(r.sm.mean / ours);
             r.paper_sm_ratio = theirs.zip(r.paper).map(|(v, p)| p.sm_mean / v);
         }
@@ -367,7 +364,8 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
         t
     };
     let find = |task: &str, method: &str| rows.iter().find(|r| r.task == task && r.method == method);
-    let mut methods: Vec<String> = rows.iter().map(|r| r.method.clone()).filter(|m| m != "vanilla").collect();
+    let mut methods: Vec<String> =
+        rows.iter().map(|r| r.method.clone()).filter(|m| split_variant(m).0 != "vanilla").collect();
     methods
         .sort_by(|a, b| order(a).cmp(&order(b)).then(split_variant(a).0.cmp(split_variant(b).0)).then(by_point(a, b)));
     methods.dedup();
@@ -377,7 +375,8 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
             let mut improvements = Vec::new();
             let mut worst = (f64::NEG_INFINITY, String::new());
             for task in &included {
-                let (Some(v), Some(r)) = (find(task, "vanilla"), find(task, &m)) else { continue };
+                let Some(r) = find(task, &m) else { continue };
+                let Some(v) = vanilla_row(&rows, task, &m).map(|i| &rows[i]) else { continue };
                 improvements.push((v.sm.mean - r.sm.mean) / v.sm.mean * 100.0);
                 let degradation = (v.ret.mean - r.ret.mean) / v.ret.mean.abs() * 100.0;
                 if degradation > worst.0 {
@@ -404,6 +403,22 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
         missing_cells: missing,
         filters: filter_rows(cells),
     }
+}
+
+/// The index of the Vanilla row that `method`'s row on `task` is measured against: Vanilla at
+/// the most of `method`'s grid values that Vanilla has too. A sweep over `ppo.ent_coef` has a
+/// `vanilla@ppo.ent_coef=…` per value; one over `params.caps.lambda_t` has plain `vanilla`.
+fn vanilla_row(rows: &[Row], task: &str, method: &str) -> Option<usize> {
+    let point = split_variant(method).1;
+    rows.iter()
+        .enumerate()
+        .filter(|(_, r)| r.task == task)
+        .filter_map(|(i, r)| {
+            let (base, theirs) = split_variant(&r.method);
+            (base == "vanilla" && theirs.iter().all(|kv| point.contains(kv))).then_some((theirs.len(), i))
+        })
+        .max_by_key(|&(shared, i)| (shared, std::cmp::Reverse(i)))
+        .map(|(_, i)| i)
 }
 
 /// A CSV field, quoted when it holds a comma or a quote (a grid point of several axes).
@@ -892,6 +907,37 @@ mod tests {
             "{md}"
         );
         assert!(!md.split("## Training cost").nth(1).unwrap().contains("caps"), "{md}");
+    }
+
+    #[test]
+    fn a_row_is_measured_against_vanilla_at_the_grid_values_they_share() {
+        // A sweep over an axis every method has (ppo.ent_coef) gives a Vanilla per value; one over
+        // CAPS's weight leaves Vanilla plain.
+        let cells = vec![
+            result("v", "vanilla@ppo.ent_coef=0.0", 0, 10.0, 4.0),
+            result("v", "vanilla@ppo.ent_coef=0.01", 0, 10.0, 8.0),
+            result("v", "vanilla+trained-ema(0.6)@ppo.ent_coef=0.0", 0, 5.0, 1.0),
+            result("v", "vanilla+trained-ema(0.6)@ppo.ent_coef=0.01", 0, 5.0, 1.0),
+            result("p", "vanilla", 0, -100.0, 2.0),
+            result("p", "caps@caps.lambda_t=0.1", 0, -100.0, 1.0),
+        ];
+        let r = build(&cells, vec![], &[], Convention::Paper);
+        let ratio = |m: &str| r.rows.iter().find(|r| r.method == m).unwrap().sm_ratio;
+        assert_eq!(ratio("vanilla@ppo.ent_coef=0.01"), Some(1.0));
+        assert_eq!(ratio("vanilla+trained-ema(0.6)@ppo.ent_coef=0.0"), Some(0.25));
+        assert_eq!(ratio("vanilla+trained-ema(0.6)@ppo.ent_coef=0.01"), Some(0.125));
+        assert_eq!(ratio("caps@caps.lambda_t=0.1"), Some(0.5));
+        let headlines: Vec<(&str, f64)> =
+            r.headlines.iter().map(|h| (h.method.as_str(), h.smoothness_improvement_pct)).collect();
+        assert_eq!(
+            headlines,
+            [
+                ("caps@caps.lambda_t=0.1", 50.0),
+                ("vanilla+trained-ema(0.6)@ppo.ent_coef=0.0", 75.0),
+                ("vanilla+trained-ema(0.6)@ppo.ent_coef=0.01", 87.5)
+            ],
+            "the Vanilla rows themselves get none"
+        );
     }
 
     #[test]
