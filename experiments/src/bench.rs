@@ -507,6 +507,39 @@ pub fn axis_concerns(key: &str, method: &str) -> bool {
     }
 }
 
+/// Which of a sweep's cells one `bench` invocation runs (`--tasks`, `--methods`, `--seeds`); an
+/// empty list takes them all. The sweep stays whole: its `sweep.toml`, its report and a later
+/// run of the whole sweep see every cell, so a slice can run ahead (the short cells of one task
+/// while a long one waits) without forking the sweep.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Selection {
+    pub tasks: Vec<String>,
+    pub methods: Vec<String>,
+    pub seeds: Vec<u64>,
+}
+
+impl Selection {
+    /// Every named task, method and seed must be one of the sweep's: a typo would select nothing.
+    pub fn check(&self, sweep: &Sweep) -> Result<()> {
+        fn each<T: PartialEq + std::fmt::Display>(flag: &str, picked: &[T], all: &[T]) -> Result<()> {
+            if let Some(p) = picked.iter().find(|p| !all.contains(p)) {
+                let all: Vec<String> = all.iter().map(T::to_string).collect();
+                bail!("{flag} {p}: not in the sweep, whose {} are {}", &flag[2..], all.join(", "));
+            }
+            Ok(())
+        }
+        each("--tasks", &self.tasks, &sweep.tasks)?;
+        each("--methods", &self.methods, &sweep.methods)?;
+        each("--seeds", &self.seeds, &sweep.seeds)
+    }
+
+    pub fn admits(&self, cell: &Cell) -> bool {
+        (self.tasks.is_empty() || self.tasks.contains(&cell.task))
+            && (self.methods.is_empty() || self.methods.contains(&cell.method))
+            && (self.seeds.is_empty() || self.seeds.contains(&cell.seed))
+    }
+}
+
 /// What happened to the cells of one `bench` invocation.
 #[derive(Debug, Default)]
 pub struct BenchOutcome {
@@ -531,14 +564,16 @@ impl std::fmt::Display for StorageStop {
 
 impl std::error::Error for StorageStop {}
 
-/// Run every unfinished cell with `jobs` child processes at a time.
-pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Result<BenchOutcome> {
+/// Run every unfinished cell that `selection` admits with `jobs` child processes at a time.
+pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool, selection: &Selection) -> Result<BenchOutcome> {
+    selection.check(sweep)?;
     // Each cell steps its envs on its share of the cores, so `jobs` cells do not oversubscribe.
     let cores_per_cell = (tasks::vec_env::cores() / jobs.max(1)).max(1);
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     record_sweep(sweep, dir)?;
     let cells = sweep.cells();
     remove_stale_partials(&cells, dir);
+    let cells: Vec<Cell> = cells.into_iter().filter(|c| selection.admits(c)).collect();
     let (done, mut todo): (Vec<Cell>, Vec<Cell>) = cells.into_iter().partition(|c| is_complete(&c.dir(dir)));
     for cell in todo.iter().filter(|c| c.dir(dir).exists()) {
         eprintln!("{}: damaged ({}); running it again", cell.label(), cell_status(&cell.dir(dir)).describe());
@@ -620,15 +655,15 @@ pub fn run(sweep: &Sweep, dir: &Path, jobs: usize, show_progress: bool) -> Resul
     overall.finish();
     let mut outcome = outcome.into_inner().expect("outcome");
     if outcome.stopped.is_none() {
-        run_filter_cells(sweep, dir, &mut outcome);
+        run_filter_cells(sweep, dir, selection, &mut outcome);
     }
     Ok(outcome)
 }
 
 /// Evaluate (and deploy) each eval-time filter cell whose base cell is finished, in this
 /// process: no training, so no child process is needed.
-fn run_filter_cells(sweep: &Sweep, dir: &Path, outcome: &mut BenchOutcome) {
-    for cell in sweep.filter_cells() {
+fn run_filter_cells(sweep: &Sweep, dir: &Path, selection: &Selection, outcome: &mut BenchOutcome) {
+    for cell in sweep.filter_cells().into_iter().filter(|c| selection.admits(&c.base)) {
         let out = cell.dir(dir);
         if is_complete(&out) {
             outcome.skipped += 1;
@@ -1151,6 +1186,8 @@ pub struct SlurmOptions {
     pub wait: bool,
     /// Extra `sbatch` arguments (`--partition=gpu`, `--time=04:00:00`, ...).
     pub sbatch_args: Vec<String>,
+    /// The cells to submit.
+    pub selection: Selection,
 }
 
 /// What a Slurm submission did.
@@ -1168,8 +1205,10 @@ pub struct SlurmSubmission {
 pub fn submit_slurm(sweep: &Sweep, dir: &Path, opts: &SlurmOptions) -> Result<SlurmSubmission> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let dir = dir.canonicalize()?;
+    opts.selection.check(sweep)?;
     record_sweep(sweep, &dir)?;
-    let cells: Vec<Cell> = sweep.cells().into_iter().filter(|c| !is_complete(&c.dir(&dir))).collect();
+    let cells: Vec<Cell> =
+        sweep.cells().into_iter().filter(|c| opts.selection.admits(c) && !is_complete(&c.dir(&dir))).collect();
     let slurm = dir.join("slurm");
     std::fs::create_dir_all(slurm.join("cells"))?;
     std::fs::create_dir_all(dir.join("logs"))?;

@@ -85,6 +85,16 @@ struct BenchArgs {
     /// Cells trained at once (default: one per core).
     #[arg(long)]
     jobs: Option<usize>,
+    /// Run only these of the sweep's tasks (comma-separated); the report still covers every
+    /// finished cell, and the whole sweep runs again without it.
+    #[arg(long, value_delimiter = ',')]
+    tasks: Vec<String>,
+    /// Run only these of the sweep's methods (comma-separated), e.g. --methods vanilla,caps.
+    #[arg(long, value_delimiter = ',')]
+    methods: Vec<String>,
+    /// Run only these of the sweep's seeds (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    seeds: Vec<u64>,
     /// Tasks left out of the headline figures (comma-separated).
     #[arg(long, value_delimiter = ',')]
     exclude: Vec<String>,
@@ -582,7 +592,22 @@ fn train_cmd(args: TrainArgs) -> Result<()> {
 
 /// `workbench bench`: a sweep, locally or as a Slurm job array, then its report.
 fn bench_cmd(args: BenchArgs) -> Result<()> {
-    let BenchArgs { preset, sweep, out, jobs, exclude, backend, wait, sbatch_args, sm_convention, inspect } = args;
+    let BenchArgs {
+        preset,
+        sweep,
+        out,
+        jobs,
+        tasks,
+        methods,
+        seeds,
+        exclude,
+        backend,
+        wait,
+        sbatch_args,
+        sm_convention,
+        inspect,
+    } = args;
+    let selection = bench::Selection { tasks, methods, seeds };
     let mut inspector = open_inspector(&inspect, "workbench-bench")?;
     if let Some(ins) = &mut inspector {
         set_convention(ins, sm_convention);
@@ -593,7 +618,7 @@ fn bench_cmd(args: BenchArgs) -> Result<()> {
         _ => bail!("give exactly one of --preset and --sweep"),
     };
     if backend == "slurm" {
-        let opts = bench::SlurmOptions { wait, sbatch_args };
+        let opts = bench::SlurmOptions { wait, sbatch_args, selection: selection.clone() };
         let sub = bench::submit_slurm(&sweep, &out, &opts)?;
         match &sub.job_id {
             None => eprintln!("every cell of the sweep is finished; nothing to submit"),
@@ -602,7 +627,8 @@ fn bench_cmd(args: BenchArgs) -> Result<()> {
         if wait || sub.job_id.is_none() {
             let rep = workbench::publish::write(&out, &exclude, sm_convention)?;
             println!("{}", rep.markdown());
-            let unfinished = sweep.cells().iter().filter(|c| !bench::is_complete(&c.dir(&out))).count();
+            let unfinished =
+                sweep.cells().iter().filter(|c| selection.admits(c) && !bench::is_complete(&c.dir(&out))).count();
             if unfinished > 0 {
                 bail!("{unfinished} cells did not finish; see {}/logs", out.display());
             }
@@ -615,9 +641,15 @@ fn bench_cmd(args: BenchArgs) -> Result<()> {
     if jobs == 0 {
         bail!("--jobs must be at least 1");
     }
+    selection.check(&sweep)?;
     let cells = sweep.cells().len();
-    eprintln!("sweep: {cells} cells into {} ({jobs} at a time)", out.display());
-    let outcome = bench::run(&sweep, &out, jobs, true)?;
+    let picked = sweep.cells().iter().filter(|c| selection.admits(c)).count();
+    if picked == cells {
+        eprintln!("sweep: {cells} cells into {} ({jobs} at a time)", out.display());
+    } else {
+        eprintln!("sweep: {picked} of its {cells} cells into {} ({jobs} at a time)", out.display());
+    }
+    let outcome = bench::run(&sweep, &out, jobs, true, &selection)?;
     eprintln!(
         "{} cells done now, {} were already done, {} failed",
         outcome.completed,

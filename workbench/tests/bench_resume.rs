@@ -315,3 +315,35 @@ fn killing_bench_alone_ends_its_cell_and_a_logged_sweep_says_how_far_each_cell_i
     assert!(shares.windows(2).all(|w| w[0] < w[1]), "{err}");
     assert!(!err.contains('\r') && !err.contains("\u{1b}["), "terminal control codes in a log: {err}");
 }
+
+#[test]
+fn a_slice_of_a_sweep_runs_only_its_cells_and_the_whole_sweep_finishes_the_rest() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep.toml");
+    std::fs::write(&sweep, SWEEP).unwrap();
+    let out = tmp.path().join("out");
+    let slice = bench(&sweep, &out).args(["--methods", "caps", "--seeds", "1,2"]).output().unwrap();
+    assert!(slice.status.success(), "{}", String::from_utf8_lossy(&slice.stderr));
+    let finished = |out: &Path| -> Vec<String> {
+        let mut v: Vec<String> = ["vanilla", "caps"]
+            .iter()
+            .flat_map(|m| (0..3).map(move |s| format!("{m}/s{s}")))
+            .filter(|c| out.join(format!("cells/pendulum/{c}/eval.json")).exists())
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(finished(&out), ["caps/s1", "caps/s2"]);
+    // A name that is not the sweep's is an error that names the flag and the choices, and runs nothing.
+    let typo = bench(&sweep, &out).args(["--tasks", "pendulumm"]).stderr(Stdio::piped()).output().unwrap();
+    let err = String::from_utf8_lossy(&typo.stderr);
+    assert!(!typo.status.success() && err.contains("--tasks pendulumm: not in the sweep, whose tasks are pendulum"), "{err}");
+    let bad_seed = bench(&sweep, &out).args(["--seeds", "7"]).stderr(Stdio::piped()).output().unwrap();
+    assert!(String::from_utf8_lossy(&bad_seed.stderr).contains("--seeds 7: not in the sweep, whose seeds are 0, 1, 2"));
+    assert_eq!(finished(&out), ["caps/s1", "caps/s2"]);
+    // The whole sweep then runs the other four and ends with the numbers of a sweep never sliced.
+    assert!(bench(&sweep, &out).status().unwrap().success());
+    let whole = tmp.path().join("whole");
+    assert!(bench(&sweep, &whole).status().unwrap().success());
+    assert_eq!(cell_results(&out), cell_results(&whole));
+}
