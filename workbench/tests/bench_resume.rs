@@ -23,6 +23,23 @@ fn bench(sweep: &Path, out: &Path) -> Command {
     c
 }
 
+/// A temporary folder holding `text` as its `sweep.toml`.
+fn sweep_file(text: &str) -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep.toml");
+    std::fs::write(&sweep, text).unwrap();
+    (tmp, sweep)
+}
+
+/// Block until a cell's `.partial` folder holds its first checkpoint.
+fn wait_for_checkpoint(partial: &Path) {
+    let start = Instant::now();
+    while !partial.join("checkpoint/state.json").exists() {
+        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint was written");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 fn workbench_exe() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_workbench"))
 }
@@ -41,19 +58,22 @@ fn cell_results(out: &Path) -> Vec<(String, String)> {
     v
 }
 
-fn finished_cells(out: &Path) -> usize {
+/// The finished cells of a [`SWEEP`] folder, as `method/s<seed>`.
+fn finished(out: &Path) -> Vec<String> {
     ["vanilla", "caps"]
         .iter()
-        .flat_map(|m| (0..3).map(move |s| (m, s)))
-        .filter(|(m, s)| out.join(format!("cells/pendulum/{m}/s{s}/eval.json")).exists())
-        .count()
+        .flat_map(|m| (0..3).map(move |s| format!("{m}/s{s}")))
+        .filter(|c| out.join(format!("cells/pendulum/{c}/eval.json")).exists())
+        .collect()
+}
+
+fn finished_cells(out: &Path) -> usize {
+    finished(out).len()
 }
 
 #[test]
 fn kill_minus_nine_then_resume_gives_the_uninterrupted_numbers() {
-    let tmp = tempfile::tempdir().unwrap();
-    let sweep = tmp.path().join("sweep.toml");
-    std::fs::write(&sweep, SWEEP).unwrap();
+    let (tmp, sweep) = sweep_file(SWEEP);
 
     let straight = tmp.path().join("straight");
     assert!(bench(&sweep, &straight).status().unwrap().success());
@@ -114,20 +134,14 @@ pendulum = 30720
 
 #[test]
 fn a_cell_killed_mid_training_resumes_from_its_checkpoint_bitwise() {
-    let tmp = tempfile::tempdir().unwrap();
-    let sweep = tmp.path().join("sweep.toml");
-    std::fs::write(&sweep, ONE_CELL).unwrap();
+    let (tmp, sweep) = sweep_file(ONE_CELL);
     let straight = tmp.path().join("straight");
     assert!(bench(&sweep, &straight).status().unwrap().success());
 
     let killed = tmp.path().join("killed");
     let partial = killed.join("cells/pendulum/vanilla/s0.partial");
     let mut child = bench(&sweep, &killed).process_group(0).spawn().unwrap();
-    let start = Instant::now();
-    while !partial.join("checkpoint/state.json").exists() {
-        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint was written");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_checkpoint(&partial);
     std::thread::sleep(Duration::from_millis(100));
     Command::new("kill").args(["-9", "--", &format!("-{}", child.id())]).status().unwrap();
     let _ = child.wait();
@@ -277,17 +291,11 @@ fn processes_naming(path: &Path) -> Vec<u32> {
 
 #[test]
 fn killing_bench_alone_ends_its_cell_and_a_logged_sweep_says_how_far_each_cell_is() {
-    let tmp = tempfile::tempdir().unwrap();
-    let sweep = tmp.path().join("sweep.toml");
-    std::fs::write(&sweep, ONE_CELL).unwrap();
+    let (tmp, sweep) = sweep_file(ONE_CELL);
     let out = tmp.path().join("out");
     let partial = out.join("cells/pendulum/vanilla/s0.partial");
     let mut child = bench(&sweep, &out).spawn().unwrap();
-    let start = Instant::now();
-    while !partial.join("checkpoint/state.json").exists() {
-        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint was written");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_checkpoint(&partial);
     // Only `bench`, as `kill <pid>` or a closed terminal would: its cell process must follow.
     child.kill().unwrap();
     let _ = child.wait();
@@ -318,26 +326,18 @@ fn killing_bench_alone_ends_its_cell_and_a_logged_sweep_says_how_far_each_cell_i
 
 #[test]
 fn a_slice_of_a_sweep_runs_only_its_cells_and_the_whole_sweep_finishes_the_rest() {
-    let tmp = tempfile::tempdir().unwrap();
-    let sweep = tmp.path().join("sweep.toml");
-    std::fs::write(&sweep, SWEEP).unwrap();
+    let (tmp, sweep) = sweep_file(SWEEP);
     let out = tmp.path().join("out");
     let slice = bench(&sweep, &out).args(["--methods", "caps", "--seeds", "1,2"]).output().unwrap();
     assert!(slice.status.success(), "{}", String::from_utf8_lossy(&slice.stderr));
-    let finished = |out: &Path| -> Vec<String> {
-        let mut v: Vec<String> = ["vanilla", "caps"]
-            .iter()
-            .flat_map(|m| (0..3).map(move |s| format!("{m}/s{s}")))
-            .filter(|c| out.join(format!("cells/pendulum/{c}/eval.json")).exists())
-            .collect();
-        v.sort();
-        v
-    };
     assert_eq!(finished(&out), ["caps/s1", "caps/s2"]);
     // A name that is not the sweep's is an error that names the flag and the choices, and runs nothing.
     let typo = bench(&sweep, &out).args(["--tasks", "pendulumm"]).stderr(Stdio::piped()).output().unwrap();
     let err = String::from_utf8_lossy(&typo.stderr);
-    assert!(!typo.status.success() && err.contains("--tasks pendulumm: not in the sweep, whose tasks are pendulum"), "{err}");
+    assert!(
+        !typo.status.success() && err.contains("--tasks pendulumm: not in the sweep, whose tasks are pendulum"),
+        "{err}"
+    );
     let bad_seed = bench(&sweep, &out).args(["--seeds", "7"]).stderr(Stdio::piped()).output().unwrap();
     assert!(String::from_utf8_lossy(&bad_seed.stderr).contains("--seeds 7: not in the sweep, whose seeds are 0, 1, 2"));
     assert_eq!(finished(&out), ["caps/s1", "caps/s2"]);
