@@ -4,6 +4,7 @@
 # every EVERY-th iteration's checkpointed policy evaluated deterministically, EPISODES episodes,
 # into snap_eval.jsonl here. The first 2.4 M steps are the cell's bitwise (adaptive-KL learning
 # rate: nothing depends on the budget), so the 2.4 M snapshot must give the cell's eval.json.
+# SET adds one more --set to the training (e.g. SET=ppo.ent_coef=0.0), OUT names the file.
 #   results/handstand/sm_vs_steps/run.sh RUN_DIR WORKBENCH_BINARY
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -12,12 +13,14 @@ wb=${2:?usage: run.sh RUN_DIR WORKBENCH_BINARY}
 steps=${STEPS:-9600000}
 every=${EVERY:-100}
 episodes=${EPISODES:-20}
-out=$here/snap_eval.jsonl
+out=${OUT:-$here/snap_eval.jsonl}
+extra=()
+[ -n "${SET:-}" ] && extra=(--set "$SET")
 cell=$here/../../robotics/cells/handstand/vanilla/s0/config.toml
 if [ -f "$run/checkpoint/state.json" ] && [ ! -f "$run/model.safetensors" ]; then
   "$wb" train --resume "$run" > "$run.log" 2>&1 &
 elif [ ! -d "$run" ]; then
-  "$wb" train --config "$cell" --set total_timesteps=$steps --out "$run" > "$run.log" 2>&1 &
+  "$wb" train --config "$cell" --set total_timesteps=$steps "${extra[@]}" --out "$run" > "$run.log" 2>&1 &
 fi
 trainer=${!:-}
 mkdir -p "$run.snapshots"
