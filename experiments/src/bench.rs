@@ -865,23 +865,22 @@ impl CellProgress {
     }
 }
 
-/// The `timesteps` of the last complete row of a training run's `metrics.csv`: each row is
-/// written after its iteration, so this is how far the run has trained. `None` before the
-/// first row.
-pub fn steps_logged(metrics: &Path) -> Option<u64> {
-    use std::io::{BufRead, Read, Seek, SeekFrom};
-    let mut file = std::fs::File::open(metrics).ok()?;
-    let mut header = String::new();
-    std::io::BufReader::new(&file).read_line(&mut header).ok()?;
-    let column = header.trim_end().split(',').position(|h| h == "timesteps")?;
-    // The rows are a few hundred bytes; the tail holds the last complete one.
+/// How a cell process says, in its log, how many steps it has trained after each iteration.
+pub const STEPS_LINE: &str = "trained steps: ";
+
+/// The steps of the last complete [`STEPS_LINE`] in a cell's log: how far it has trained.
+/// `None` before the first. (The log, not the run's files: reading those would add system
+/// calls on them that depend on timing, and `scripts/kill-check.sh` counts those calls.)
+pub fn steps_logged(log: &Path) -> Option<u64> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut file = std::fs::File::open(log).ok()?;
     let len = file.metadata().ok()?.len();
-    file.seek(SeekFrom::Start(len.saturating_sub(16 * 1024))).ok()?;
-    let mut tail = String::new();
-    file.read_to_string(&mut tail).ok()?;
+    file.seek(SeekFrom::Start(len.saturating_sub(4096))).ok()?;
+    let mut tail = Vec::new();
+    file.read_to_end(&mut tail).ok()?;
+    let tail = String::from_utf8_lossy(&tail);
     let complete = &tail[..tail.rfind('\n')?];
-    let row = complete.rsplit('\n').next()?;
-    row.split(',').nth(column)?.parse().ok()
+    complete.lines().rev().find_map(|l| l.strip_prefix(STEPS_LINE)?.trim().parse().ok())
 }
 
 /// Train one cell in a child process; returns a one-line summary. `on_steps` hears how far it
@@ -917,7 +916,6 @@ fn run_cell(
         .stderr(log_file);
     end_with_this_thread(&mut command);
     let mut child = command.spawn().context("cannot start the cell process")?;
-    let metrics = final_dir.with_file_name(format!("s{}.partial", cell.seed)).join(crate::run::METRICS);
     let mut last_read = None::<Instant>;
     let status = loop {
         if let Some(status) = child.try_wait().context("cannot wait for the cell process")? {
@@ -925,7 +923,7 @@ fn run_cell(
         }
         if last_read.is_none_or(|t| t.elapsed() >= Duration::from_secs(2)) {
             last_read = Some(Instant::now());
-            if let Some(steps) = steps_logged(&metrics) {
+            if let Some(steps) = steps_logged(&log) {
                 on_steps(steps);
             }
         }
@@ -1054,10 +1052,18 @@ fn train_locked(cfg: &TrainConfig, final_dir: &Path, partial: &Path) -> Result<(
         std::fs::remove_dir_all(&partial).with_context(|| format!("cannot clear {}", partial.display()))?;
     }
     if !trained(&partial) {
+        // A line per iteration in the cell's log, which its `bench` reads for the progress line.
+        // Not eprintln!, which panics when the log cannot be written (a full disk): the run
+        // itself then stops on its own files, cleanly.
+        let mut say_steps = |_: &crate::ppo::Trainer, m: &crate::ppo::IterationMetrics| {
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "{STEPS_LINE}{}", m.timesteps);
+            Ok(())
+        };
         if same_config && !damaged_checkpoint {
-            crate::run::resume(&partial, false)?;
+            crate::run::resume_observed(&partial, &[], false, &mut say_steps)?;
         } else {
-            crate::run::train(cfg, &partial, false)?;
+            crate::run::train_observed(cfg, &partial, false, &mut say_steps)?;
         }
     }
     if tasks::registry::info(&cfg.task.name)?.deploy.is_some() {
@@ -1328,20 +1334,23 @@ mod tests {
     }
 
     #[test]
-    fn steps_logged_reads_the_last_complete_row() {
+    fn steps_logged_reads_the_last_complete_steps_line_of_a_log() {
         let dir = tempfile::tempdir().unwrap();
-        let csv = dir.path().join("metrics.csv");
-        assert_eq!(steps_logged(&csv), None, "no file yet");
-        std::fs::write(&csv, "iteration,timesteps,fps\n").unwrap();
-        assert_eq!(steps_logged(&csv), None, "a header and no row");
-        let mut text = String::from("iteration,timesteps,fps\n");
-        for i in 1..=200u64 {
-            text.push_str(&format!("{i},{},{}.5\n", i * 3072, 600 + i));
+        let log = dir.path().join("cell.log");
+        assert_eq!(steps_logged(&log), None, "no log yet");
+        std::fs::write(&log, "resuming from iteration 3\n").unwrap();
+        assert_eq!(steps_logged(&log), None, "no steps line yet");
+        let mut text = String::from("resuming from iteration 3\n");
+        for i in 1..=500u64 {
+            text.push_str(&format!("{STEPS_LINE}{}\n", i * 3072));
+            if i % 100 == 0 {
+                text.push_str("warning: something else the cell said\n");
+            }
         }
-        // A row being written when the file was read is not counted.
-        text.push_str("201,6174");
-        std::fs::write(&csv, &text).unwrap();
-        assert_eq!(steps_logged(&csv), Some(200 * 3072));
+        // A line being written when the log was read is not counted.
+        text.push_str(&format!("{STEPS_LINE}15"));
+        std::fs::write(&log, &text).unwrap();
+        assert_eq!(steps_logged(&log), Some(500 * 3072));
     }
 
     #[test]

@@ -231,6 +231,16 @@ pub fn resume(dir: &Path, show_progress: bool) -> Result<EvalSummary> {
 /// [`crate::config::override_for_resume`]): the run's `config.toml` records them, and the
 /// iterations from the checkpoint on train with them, e.g. a diverged run at a saner rate.
 pub fn resume_with(dir: &Path, overrides: &[String], show_progress: bool) -> Result<EvalSummary> {
+    resume_observed(dir, overrides, show_progress, &mut |_, _| Ok(()))
+}
+
+/// [`resume_with`] with an observer of each iteration.
+pub fn resume_observed(
+    dir: &Path,
+    overrides: &[String],
+    show_progress: bool,
+    observer: Observer,
+) -> Result<EvalSummary> {
     let cfg_path = dir.join(CONFIG);
     if !cfg_path.exists() {
         bail!("{} is not a run directory (no {CONFIG})", dir.display());
@@ -280,7 +290,7 @@ pub fn resume_with(dir: &Path, overrides: &[String], show_progress: bool) -> Res
     }
     let csv = MetricsCsv::reopen(&dir.join(METRICS), trainer.iteration)?;
     let draws = DrawsCsv::reopen(dir.join(DRAWS), trainer.iteration)?;
-    train_from(&cfg, dir, trainer, (csv, draws), show_progress, &mut |_, _| Ok(()))
+    train_from(&cfg, dir, trainer, (csv, draws), show_progress, observer)
 }
 
 fn new_trainer(cfg: &TrainConfig) -> Result<Trainer> {
