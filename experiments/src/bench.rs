@@ -808,9 +808,9 @@ pub fn is_complete(cell_dir: &Path) -> bool {
     !matches!(cell_status(cell_dir), crate::manifest::Status::Damaged(_))
 }
 
-/// How far a running cell has got, for its progress line: the steps its checkpointed
-/// iterations logged against its budget, with a remaining time from the rate seen so far (a
-/// resumed cell's earlier steps are not counted into the rate).
+/// How far a running cell has got, for its progress line: the steps its log says it has
+/// trained against its budget, with a remaining time from the rate seen so far (a resumed
+/// cell's earlier steps are not counted into the rate).
 #[derive(Debug, Clone)]
 pub struct CellProgress {
     pub total: u64,

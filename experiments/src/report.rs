@@ -341,10 +341,13 @@ pub fn build(cells: &[CellResult], missing: Vec<String>, exclude: &[String], con
             }
         })
         .collect();
-    let baselines: Vec<Option<usize>> = rows.iter().map(|r| vanilla_row(&rows, &r.task, &r.method)).collect();
-    let vanilla_sm: Vec<(f64, Option<f64>)> = rows.iter().map(|r| (r.sm.mean, r.paper.map(|p| p.sm_mean))).collect();
+    // Each row's Vanilla Sm, ours and the paper's.
+    let baselines: Vec<Option<(f64, Option<f64>)>> = rows
+        .iter()
+        .map(|r| vanilla_row(&rows, &r.task, &r.method).map(|i| (rows[i].sm.mean, rows[i].paper.map(|p| p.sm_mean))))
+        .collect();
     for (r, baseline) in rows.iter_mut().zip(baselines) {
-        if let Some((ours, theirs)) = baseline.map(|i| vanilla_sm[i]) {
+        if let Some((ours, theirs)) = baseline {
             r.sm_ratio = Some(r.sm.mean / ours);
             r.paper_sm_ratio = theirs.zip(r.paper).map(|(v, p)| p.sm_mean / v);
         }
