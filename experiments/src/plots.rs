@@ -64,6 +64,8 @@ pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Ve
         report.rows.iter().map(|r| r.task.as_str()).chain(cells.iter().map(|c| c.task.as_str())).collect();
     tasks.sort_unstable();
     tasks.dedup();
+    let kept = kept_spectra(&out);
+    let mut drawn = Vec::new();
     let mut written = Vec::new();
     for task in tasks {
         // A row whose mean is not finite (e.g. no episode entered Sm) is left out where it would be drawn.
@@ -75,7 +77,7 @@ pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Ve
         let with_paper = rows_with(&|r| r.paper.is_some() && r.ret.mean.is_finite());
         let deployed = rows_with(&|r| r.deploy_sm.is_some() && r.ret.mean.is_finite());
         let curves = training_curves(task, cells);
-        let spectra = representative_spectra(task, cells, report.sm_convention);
+        let spectra = representative_spectra(task, cells, report.sm_convention, &kept);
         let fronts: Vec<&crate::pareto::Front> = report.fronts.iter().filter(|f| f.task == task).collect();
         let figures = [
             (format!("pareto_{task}"), Figure::Pareto(&both, &fronts), !fronts.is_empty() && !both.is_empty()),
@@ -92,6 +94,12 @@ pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Ve
                 written.extend(render(&out, name, task, figure, &theme, png)?);
             }
         }
+        drawn.extend(spectra);
+    }
+    if !drawn.is_empty() {
+        let path = out.join(SPECTRA);
+        crate::files::write_atomic(&path, serde_json::to_string_pretty(&drawn)?.as_bytes())?;
+        written.push(path);
     }
     Ok(written)
 }
@@ -704,17 +712,42 @@ where
 
 // ---- action spectra ----
 
-/// The seed-averaged-over-dimensions amplitude spectrum of one evaluation episode.
+/// The drawn spectra, kept beside the figures: the weights they come from stay on the machine
+/// that trained them (they are not committed), so a clone redraws a spectrum from here.
+const SPECTRA: &str = "spectra.json";
+
+/// The seed-averaged-over-dimensions amplitude spectrum of one evaluation episode, with the
+/// hashes of the weights and config it came from (what makes a kept one still true).
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 struct Spectrum {
+    cell: String,
     method: String,
     seed: u64,
+    convention: Convention,
+    model_sha256: String,
+    config_sha256: String,
     freqs_hz: Vec<f64>,
     amplitude: Vec<f64>,
 }
 
+/// `plots/spectra.json` of an earlier report, or none (with a warning when it cannot be read).
+fn kept_spectra(plots: &Path) -> Vec<Spectrum> {
+    let path = plots.join(SPECTRA);
+    let Ok(text) = std::fs::read_to_string(&path) else { return Vec::new() };
+    serde_json::from_str(&text).unwrap_or_else(|e| {
+        eprintln!("warning: {} is not a list of spectra ({e}); spectra are drawn from weights only", path.display());
+        Vec::new()
+    })
+}
+
 /// Per method, the spectrum of one deterministic evaluation episode of the seed whose
 /// evaluation return is nearest the method's median over seeds.
-fn representative_spectra(task: &str, cells: &[CellResult], convention: Convention) -> Vec<Spectrum> {
+fn representative_spectra(
+    task: &str,
+    cells: &[CellResult],
+    convention: Convention,
+    kept: &[Spectrum],
+) -> Vec<Spectrum> {
     let groups = by_method(task, cells);
     if groups.is_empty() {
         return Vec::new();
@@ -730,7 +763,7 @@ fn representative_spectra(task: &str, cells: &[CellResult], convention: Conventi
         .into_iter()
         .filter_map(|(method, cs)| {
             let cell = representative(&cs)?;
-            episode_spectrum(cell, rate_hz, convention)
+            episode_spectrum(cell, rate_hz, convention, kept)
                 .map_err(|e| eprintln!("warning: spectrum of {task}/{method}/s{} left out: {e:#}", cell.seed))
                 .ok()
         })
@@ -750,7 +783,21 @@ fn representative<'a>(cells: &[&'a CellResult]) -> Option<&'a CellResult> {
     cells.iter().copied().min_by(|a, b| distance(a).total_cmp(&distance(b)).then(a.seed.cmp(&b.seed)))
 }
 
-fn episode_spectrum(cell: &CellResult, rate_hz: f64, convention: Convention) -> Result<Spectrum> {
+/// From the cell's weights where they are here, else from a kept spectrum of the same weights
+/// and config. Amplitudes are kept to 6 significant digits, and drawn from those, so that a
+/// figure redrawn from `spectra.json` is the one drawn from the weights.
+fn episode_spectrum(cell: &CellResult, rate_hz: f64, convention: Convention, kept: &[Spectrum]) -> Result<Spectrum> {
+    let name = format!("{}/{}/s{}", cell.task, cell.method, cell.seed);
+    let hash = |file| crate::manifest::recorded_hash(&cell.dir, file).unwrap_or_default();
+    let (model_sha256, config_sha256) = (hash(crate::files::MODEL), hash(crate::files::CONFIG));
+    if !cell.dir.join(crate::files::MODEL).exists() && !model_sha256.is_empty() {
+        let same = |s: &&Spectrum| {
+            s.model_sha256 == model_sha256 && s.config_sha256 == config_sha256 && s.convention == convention
+        };
+        if let Some(s) = kept.iter().find(same) {
+            return Ok(Spectrum { cell: name, method: cell.method.clone(), ..s.clone() });
+        }
+    }
     let loaded = crate::run::load(&cell.dir)?;
     let episodes = crate::eval::run_episodes(&loaded.policy, &loaded.config.task, loaded.config.seed, 1)?;
     let Some(episode) = episodes.first() else { bail!("the evaluation produced no episode") };
@@ -760,9 +807,20 @@ fn episode_spectrum(cell: &CellResult, rate_hz: f64, convention: Convention) -> 
     if bins == 0 {
         bail!("the episode is too short for a spectrum ({} steps)", episode.actions.len());
     }
-    let amplitude = (0..bins).map(|k| per_dim.iter().map(|d| d[k]).sum::<f64>() / per_dim.len() as f64).collect();
+    let six_digits = |v: f64| format!("{v:.5e}").parse::<f64>().unwrap_or(v);
+    let amplitude =
+        (0..bins).map(|k| six_digits(per_dim.iter().map(|d| d[k]).sum::<f64>() / per_dim.len() as f64)).collect();
     let freqs_hz = crate::smoothness::bin_frequencies(bins, rate_hz);
-    Ok(Spectrum { method: cell.method.clone(), seed: cell.seed, freqs_hz, amplitude })
+    Ok(Spectrum {
+        cell: name,
+        method: cell.method.clone(),
+        seed: cell.seed,
+        convention,
+        model_sha256,
+        config_sha256,
+        freqs_hz,
+        amplitude,
+    })
 }
 
 fn draw_spectrum<DB: DrawingBackend>(
@@ -999,8 +1057,12 @@ mod tests {
         let spectrum = |method: &str, k: f64| {
             let amplitude: Vec<f64> = (0..100).map(|i| if i == 0 { 0.0 } else { (-(i as f64) / k).exp() }).collect();
             Spectrum {
+                cell: format!("toy/{method}/s1"),
                 method: method.into(),
                 seed: 1,
+                convention: Convention::Paper,
+                model_sha256: String::new(),
+                config_sha256: String::new(),
                 freqs_hz: crate::smoothness::bin_frequencies(100, 20.0),
                 amplitude,
             }

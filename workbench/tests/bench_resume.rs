@@ -347,3 +347,50 @@ fn a_slice_of_a_sweep_runs_only_its_cells_and_the_whole_sweep_finishes_the_rest(
     assert!(bench(&sweep, &whole).status().unwrap().success());
     assert_eq!(cell_results(&out), cell_results(&whole));
 }
+
+/// `dst` as a clone of the sweep folder `src` would have it: every file but the weights
+/// (which `results/*/.gitignore` keeps out of git).
+fn copy_without_weights(src: &Path, dst: &Path) {
+    std::fs::create_dir_all(dst).unwrap();
+    for e in std::fs::read_dir(src).unwrap() {
+        let e = e.unwrap();
+        let to = dst.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_without_weights(&e.path(), &to);
+        } else if e.file_name() != "model.safetensors" {
+            std::fs::copy(e.path(), to).unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_clone_without_the_weights_redraws_the_spectra_the_report_kept() {
+    let (tmp, sweep) = sweep_file(&SWEEP.replace("seeds = [0, 1, 2]", "seeds = [0]").replace("12288", "2048"));
+    let out = tmp.path().join("sweep");
+    assert!(bench(&sweep, &out).status().unwrap().success());
+    let svg = |d: &Path| std::fs::read_to_string(d.join("plots/spectrum_pendulum.svg")).ok();
+    let drawn = svg(&out).expect("a sweep with its weights draws the spectrum");
+    assert!(drawn.contains("caps (s0)") && drawn.contains("vanilla (s0)"), "both methods drawn");
+    let report = |d: &Path| {
+        let o = Command::new(workbench_exe()).arg("report").arg(d).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+
+    let clone = tmp.path().join("clone");
+    copy_without_weights(&out, &clone);
+    std::fs::remove_file(clone.join("plots/spectrum_pendulum.svg")).ok();
+    report(&clone);
+    assert_eq!(svg(&clone).as_deref(), Some(drawn.as_str()), "redrawn from spectra.json, byte for byte");
+
+    // A kept spectrum of other weights is not used: the cell is left out, and said so.
+    let kept = clone.join("plots/spectra.json");
+    let text = std::fs::read_to_string(&kept).unwrap();
+    let manifest = std::fs::read_to_string(out.join("cells/pendulum/caps/s0/manifest.json")).unwrap();
+    let caps_hash = manifest.split("\"model.safetensors\": \"").nth(1).unwrap().split('"').next().unwrap();
+    std::fs::write(&kept, text.replace(caps_hash, &"0".repeat(64))).unwrap();
+    let said = report(&clone);
+    let redrawn = svg(&clone).unwrap();
+    assert!(redrawn.contains("vanilla (s0)") && !redrawn.contains("caps (s0)"), "only the matching spectrum drawn");
+    assert!(said.contains("spectrum of pendulum/caps/s0 left out"), "{said}");
+}
