@@ -96,6 +96,20 @@ pub fn write_all(dir: &Path, report: &Report, cells: &[CellResult]) -> Result<Ve
         }
         drawn.extend(spectra);
     }
+    // Kept spectra of cells still here but not drawn now (another seed is the representative)
+    // stay kept: that seed may be drawn again on a machine without its weights.
+    let still_here = |s: &Spectrum| {
+        cells.iter().any(|c| {
+            let hash = |file| crate::manifest::recorded_hash(&c.dir, file);
+            hash(crate::files::MODEL).as_ref() == Some(&s.model_sha256)
+                && hash(crate::files::CONFIG).as_ref() == Some(&s.config_sha256)
+        })
+    };
+    let undrawn: Vec<Spectrum> = kept
+        .into_iter()
+        .filter(|k| !drawn.iter().any(|d: &Spectrum| d.model_sha256 == k.model_sha256) && still_here(k))
+        .collect();
+    drawn.extend(undrawn);
     if !drawn.is_empty() {
         let path = out.join(SPECTRA);
         crate::files::write_atomic(&path, serde_json::to_string_pretty(&drawn)?.as_bytes())?;
